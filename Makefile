@@ -1,0 +1,54 @@
+# Task runner. `make study` and `make test` work on a fresh machine: both install first.
+SHELL := /bin/bash
+PY312 := $(shell scripts/find-python.sh 3.12 || scripts/find-python.sh 3.13 || scripts/find-python.sh 3.11)
+VENV := .venv
+BIN := $(VENV)/bin
+SAM_VENV := .tools/sam
+SAM := $(SAM_VENV)/bin/sam
+STAMP := $(VENV)/.installed
+
+.PHONY: install study test lint typecheck unit integration e2e bench sam-validate sam-build clean
+
+$(STAMP): pyproject.toml layers/advisory/requirements.txt
+	@test -n "$(PY312)" || { echo "no Python 3.11-3.13 found" >&2; exit 1; }
+	test -x $(BIN)/python || $(PY312) -m venv $(VENV)
+	$(BIN)/python -m pip install -q --upgrade pip
+	$(BIN)/python -m pip install -q -e '.[dev]'
+	touch $@
+
+$(SAM): | $(STAMP)
+	@PY=$$(scripts/find-python.sh 3.12) || { echo "sam build needs python3.12" >&2; exit 1; }; \
+	  test -x $(SAM_VENV)/bin/python || $$PY -m venv $(SAM_VENV); \
+	  $(SAM_VENV)/bin/python -m pip install -q --upgrade pip; \
+	  $(SAM_VENV)/bin/python -m pip install -q aws-sam-cli
+
+install: $(STAMP) $(SAM)
+
+# The main job: a short study on the embedded local cloud; prints the table, writes plots.
+study: $(STAMP)
+	$(BIN)/cvadvisory experiment --densities low,medium,high --seeds 2 \
+	  --controllers none,sumo-glosa,cloud --transport local --jobs 2 --out out/study
+
+lint: $(STAMP)
+	$(BIN)/ruff check .
+	$(BIN)/ruff format --check .
+
+typecheck: $(STAMP)
+	$(BIN)/mypy layers/advisory/advisory layers/advisory/advisory_cloud simulation/cvadvisory functions
+
+sam-validate: $(STAMP) $(SAM)
+	$(BIN)/cfn-lint template.yaml
+	PATH="$(SAM_VENV)/bin:$$PATH" $(SAM) validate --lint --region us-east-1
+
+# sam build resolves python3.12 from PATH for BuildMethod python3.12.
+sam-build: $(SAM)
+	PATH="$$(dirname $$(scripts/find-python.sh 3.12)):$(SAM_VENV)/bin:$$PATH" $(SAM) build --region us-east-1
+
+test: lint typecheck sam-validate sam-build
+	$(BIN)/python -m pytest
+
+bench: $(STAMP)
+	$(BIN)/cvadvisory bench
+
+clean:
+	rm -rf .aws-sam out .pytest_cache .mypy_cache .ruff_cache

@@ -1,0 +1,235 @@
+"""Wire messages of the speed advisory: BSM, SPaT, intersection MAP, Advisory, platoon task.
+
+SI units inside (m, s, m/s, m/s^2); headings in degrees clockwise from north (J2735 and SUMO
+agree on that). Times are absolute epoch seconds on the clock of the message sender. Every model
+is strict: wrong types, NaN/inf, negative speeds or lengths and unknown signal groups raise
+``pydantic.ValidationError``, whose ``loc`` names the offending field.
+"""
+
+from __future__ import annotations
+
+import math
+from enum import StrEnum
+from typing import Annotated, Self
+
+from pydantic import BaseModel, ConfigDict, Field, Strict, model_validator
+
+# Stop-line tolerance for SPaT end times that lie a hair before the message timestamp.
+_CLOCK_EPS_S = 1e-3
+
+# Scalars are strict (no "5" -> 5.0, no bool -> number); containers stay lax so that JSON
+# arrays validate into tuples and enum values into enums.
+Id = Annotated[str, Strict(), Field(min_length=1, max_length=128)]
+Finite = Annotated[float, Strict()]  # allow_inf_nan=False on every model rejects NaN and +-inf
+Seconds = Annotated[float, Strict(), Field(ge=0.0)]
+Speed = Annotated[float, Strict(), Field(ge=0.0)]
+Count = Annotated[int, Strict(), Field(ge=0)]
+
+
+class _Strict(BaseModel):
+    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
+
+
+class BSM(_Strict):
+    """Basic safety message (J2735 part I subset) in a local metric frame."""
+
+    vehicle_id: Id
+    timestamp: Seconds
+    x: Finite
+    y: Finite
+    speed: Speed
+    heading_deg: Annotated[float, Strict(), Field(ge=0.0, lt=360.0)]
+    accel: Finite
+    length: Annotated[float, Strict(), Field(gt=0.0, le=30.0)] = 5.0
+
+
+class SignalState(StrEnum):
+    GREEN = "G"
+    YELLOW = "Y"
+    RED = "R"
+
+
+class MovementState(_Strict):
+    """Current state of one signal group and when it is expected to end (absolute times)."""
+
+    state: SignalState
+    min_end: Seconds
+    max_end: Seconds
+    likely_end: Seconds
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Self:
+        if not (self.min_end <= self.likely_end <= self.max_end):
+            raise ValueError("likely_end must lie in [min_end, max_end]")
+        return self
+
+
+class PlanPhase(_Strict):
+    """One phase of the timing plan, in cycle order: the groups it serves and its intervals."""
+
+    green_groups: tuple[Id, ...] = Field(min_length=1)
+    green_s: Annotated[float, Strict(), Field(gt=0.0)]
+    yellow_s: Seconds
+    all_red_s: Seconds
+
+
+class SPaT(_Strict):
+    """Signal phase and timing of one intersection, plus the plan durations eq 4 needs."""
+
+    signal_id: Id
+    timestamp: Seconds
+    movements: dict[Id, MovementState] = Field(min_length=1)
+    plan: tuple[PlanPhase, ...] = Field(min_length=1)
+
+    @model_validator(mode="after")
+    def _consistent(self) -> Self:
+        served = {g for phase in self.plan for g in phase.green_groups}
+        unknown = served - set(self.movements)
+        if unknown:
+            raise ValueError(f"plan names unknown signal groups {sorted(unknown)}")
+        unserved = set(self.movements) - served
+        if unserved:
+            raise ValueError(f"movements {sorted(unserved)} are green in no plan phase")
+        for group, mv in self.movements.items():
+            if mv.likely_end < self.timestamp - _CLOCK_EPS_S:
+                raise ValueError(f"movements.{group}.likely_end lies before timestamp")
+        return self
+
+    @property
+    def tick(self) -> int:
+        """Tick id of this message: its timestamp in integer milliseconds."""
+        return tick_of(self.timestamp)
+
+    @property
+    def cycle_s(self) -> float:
+        return sum(p.green_s + p.yellow_s + p.all_red_s for p in self.plan)
+
+
+def tick_of(timestamp: float) -> int:
+    return int(round(timestamp * 1000.0))
+
+
+class Lane(_Strict):
+    """Approach lane: centre line polyline (x, y) in travel order, its last point on the stop line."""
+
+    lane_id: Id
+    signal_group: Id
+    polyline: tuple[tuple[Finite, Finite], ...] = Field(min_length=2)
+    width: Annotated[float, Strict(), Field(gt=0.0, le=10.0)] = 3.2
+
+    @model_validator(mode="after")
+    def _non_degenerate(self) -> Self:
+        length = sum(
+            math.dist(a, b) for a, b in zip(self.polyline, self.polyline[1:], strict=False)
+        )
+        if length <= 0.0:
+            raise ValueError("polyline has zero length")
+        return self
+
+
+class Approach(_Strict):
+    approach_id: Id
+    speed_limit: Annotated[float, Strict(), Field(gt=0.0, le=70.0)]
+    lanes: tuple[Lane, ...] = Field(min_length=1)
+
+
+class IntersectionMap(_Strict):
+    """J2735 MAP subset for one signalised intersection."""
+
+    signal_id: Id
+    approaches: tuple[Approach, ...] = Field(min_length=1)
+
+    @property
+    def signal_groups(self) -> set[str]:
+        return {lane.signal_group for a in self.approaches for lane in a.lanes}
+
+    def check_spat(self, spat: SPaT) -> None:
+        """Raise ValueError when the SPaT does not belong to this MAP or lacks a lane's group."""
+        if spat.signal_id != self.signal_id:
+            raise ValueError(f"signal_id {spat.signal_id!r} is not {self.signal_id!r}")
+        missing = self.signal_groups - set(spat.movements)
+        if missing:
+            raise ValueError(f"movements lack signal groups {sorted(missing)} of the MAP")
+
+
+class Role(StrEnum):
+    LEADER = "leader"
+    FOLLOWER = "follower"
+
+
+class SolverStatus(StrEnum):
+    CASE_I = "case_i"  # leader in the current green: S_max
+    OPTIMAL = "optimal"  # leader eq 13/14 bounded optimum, or follower QP optimal
+    SOFTENED = "softened"  # follower QP solved with eq 33 relaxed by penalised slack
+    FALLBACK = "fallback"  # documented safe fallback (no QP solution)
+
+
+class Advisory(_Strict):
+    vehicle_id: Id
+    speed: Speed
+    role: Role
+    platoon_id: Id
+    signal_id: Id
+    tick: Annotated[int, Strict(), Field(ge=0)]
+    issued_at: Seconds
+    valid_until: Seconds
+    status: SolverStatus
+
+    @model_validator(mode="after")
+    def _window(self) -> Self:
+        if self.valid_until < self.issued_at:
+            raise ValueError("valid_until lies before issued_at")
+        return self
+
+
+class AdvisoryParams(_Strict):
+    """The algorithm's tunables (paper reference values as defaults, SI units)."""
+
+    a_acc: Annotated[float, Strict(), Field(gt=0.0)] = 2.6
+    a_brk: Annotated[float, Strict(), Field(lt=0.0)] = -4.5
+    time_gap_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0  # T_g, CTG policy
+    standstill_gap_m: Annotated[float, Strict(), Field(ge=0.0)] = 2.0  # g_stand
+    leader_min_offset: Annotated[float, Strict(), Field(ge=0.0)] = 4.4704  # 10 mph below S_max, eq 14
+    dt_s: Annotated[float, Strict(), Field(gt=0.0)] = 1.0  # MPC step = message period
+    max_bsm_age_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
+    advisory_validity_s: Annotated[float, Strict(), Field(gt=0.0)] = 3.0
+    max_platoon_size: Annotated[int, Strict(), Field(ge=1)] = 50
+    platoon_split_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 4.0
+    discharge_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
+    max_green_windows: Annotated[int, Strict(), Field(ge=1)] = 4
+    soft_gap_penalty: Annotated[float, Strict(), Field(gt=0.0)] = 1e4
+
+
+class VehicleState(_Strict):
+    """A matched CV as the optimizer sees it: distance to the stop line along its lane."""
+
+    vehicle_id: Id
+    distance: Seconds  # m to the stop line (>= 0)
+    speed: Speed
+    length: Annotated[float, Strict(), Field(gt=0.0, le=30.0)] = 5.0
+
+
+class PlatoonTask(_Strict):
+    """Payload of one async optimizer invoke: a platoon whose leader is already advised."""
+
+    signal_id: Id
+    tick: Annotated[int, Strict(), Field(ge=0)]
+    platoon_id: Id
+    lane_id: Id
+    window: Annotated[int, Strict(), Field(ge=0)]  # 0 = current green (case I), k >= 1 = k-th next green
+    issued_at: Seconds
+    valid_until: Seconds
+    speed_limit: Annotated[float, Strict(), Field(gt=0.0, le=70.0)]
+    leader: VehicleState
+    leader_advisory: Speed
+    followers: tuple[VehicleState, ...] = Field(min_length=1)
+    params: AdvisoryParams = AdvisoryParams()
+
+    @model_validator(mode="after")
+    def _ordered(self) -> Self:
+        prev = self.leader.distance
+        for i, f in enumerate(self.followers):
+            if f.distance < prev:
+                raise ValueError(f"followers[{i}] is nearer the stop line than its predecessor")
+            prev = f.distance
+        return self

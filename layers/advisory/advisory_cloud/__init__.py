@@ -1,0 +1,1 @@
+"""Adapters (boto3), settings and observability shared by the Lambda handlers."""

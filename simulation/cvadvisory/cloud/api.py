@@ -1,0 +1,89 @@
+"""The interface the simulation driver (a cloud client, like a CV or an RSU) uses.
+
+Every transport (`inproc`, `local`, `aws`) hands the driver an object satisfying
+:class:`CloudSession`; the driver never knows which one it talks to.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass
+from typing import Generic, Protocol, TypeVar
+
+T = TypeVar("T")
+
+from advisory.messages import BSM, SPaT, Advisory, IntersectionMap, PlanPhase
+
+
+@dataclass(frozen=True)
+class ResourceNames:
+    """Physical names of the stack's resources (the stack outputs of docs/ARCHITECTURE.md)."""
+
+    trajectory_table: str
+    advisory_table: str
+    history_table: str
+    intersection_table: str
+    assigner_function: str
+    optimizer_function: str
+    spat_failure_queue_url: str
+    optimizer_failure_queue_url: str
+    tile_size_m: float
+    signal_streams: Mapping[str, str]  # signal id -> Kinesis stream name
+
+
+@dataclass(frozen=True)
+class TickTiming:
+    """Cloud-side timing of one signal tick, read back from the signal history table."""
+
+    signal_id: str
+    tick: int
+    spat_put_at: float  # wall clock (epoch s) when the PutRecord returned
+    complete: bool  # assigner done and every optimizer of the tick reported
+    last_write_at: float | None  # wall clock of the last advisory write of the tick
+    platoons: int
+    optimizers_expected: int
+    optimizers_done: int
+    cvs: int
+
+    @property
+    def processing_ms(self) -> float | None:
+        """SPaT put -> last advisory of the tick written (the paper's processing time)."""
+        if self.last_write_at is None:
+            return None
+        return max(0.0, (self.last_write_at - self.spat_put_at) * 1000.0)
+
+
+@dataclass(frozen=True)
+class Timed(Generic[T]):
+    value: T
+    elapsed_s: float  # wall-clock duration of the call (upload or download delay)
+
+
+class CloudSession(Protocol):
+    names: ResourceNames
+
+    def load_intersections(
+        self, maps: Sequence[IntersectionMap], plans: Mapping[str, Sequence[PlanPhase]]
+    ) -> None:
+        """Write the MAP and timing plan of every signal into the intersections table."""
+        ...
+
+    def put_bsms(self, bsms: Sequence[BSM]) -> Timed[int]:
+        """BatchWriteItem the BSMs (UnprocessedItems retried); value = items written."""
+        ...
+
+    def put_spat(self, spat: SPaT) -> Timed[float]:
+        """PutRecord on the signal's stream (partition key = signal id); value = wall time after."""
+        ...
+
+    def get_advisories(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, Advisory]]:
+        """BatchGetItem the vehicles' current advisories (absent vehicles are omitted)."""
+        ...
+
+    def wait_for_ticks(
+        self, ticks: Mapping[str, tuple[int, float]], timeout_s: float
+    ) -> dict[str, TickTiming]:
+        """Wait until each signal's tick (signal -> (tick, spat_put_at)) is processed, or timeout."""
+        ...
+
+    def close(self) -> None: ...
