@@ -198,6 +198,13 @@ class AdvisoryParams(_Strict):
     discharge_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
     max_green_windows: Annotated[int, Strict(), Field(ge=1)] = 4
     soft_gap_penalty: Annotated[float, Strict(), Field(gt=0.0)] = 1e4
+    # Map matching: extra lateral slack beyond width / 2, and the largest angle between the
+    # heading and the lane direction that still counts as travelling along the lane.
+    lateral_tolerance_m: Annotated[float, Strict(), Field(ge=0.0)] = 0.5
+    heading_tolerance_deg: Annotated[float, Strict(), Field(gt=0.0, lt=90.0)] = 45.0
+    # Case II leader that would arrive before its green even at the eq 14 floor: cap its advisory
+    # at sqrt(2 b d), the speed from which it still stops comfortably at the line (0 disables).
+    red_approach_decel: Annotated[float, Strict(), Field(ge=0.0)] = 2.0
 
 
 class VehicleState(_Strict):

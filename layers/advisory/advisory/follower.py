@@ -1,0 +1,314 @@
+"""Speed advisory of the platoon followers: one-step MPC QP (paper §3.2.3, eqs 15-33).
+
+State and sign convention. Vehicles are indexed leader = 0, followers 1..N in platoon order
+(nearest the stop line first); d_i is the distance of i's front bumper to the stop line, which
+decreases by u_i dt per step (eq 15 with x = -d), u_i = (S_i + S_i,adv) / 2 (eq 16). The gap of
+follower i to its predecessor is g_i = d_i - d_{i-1} - l_{i-1} (eq 17 with each vehicle's own
+length), so
+
+    g_i(k+1) = g_i(k) + (u_{i-1} - u_i) dt,        i.e.  G(k+1) = G(k) + B U(k)   (eq 18)
+
+with B = -(the paper's B): row i has +dt in column i-1 and -dt in column i. (The paper writes
+x_{i+1} - x_i for a follower i+1 *behind* i, which only holds with x decreasing in travel
+direction; with distances to the stop line the physically correct sign is the one above.)
+The leader's gap row is all zeros in the paper and is dropped here.
+
+The leader's control is not optimised: it is pinned to u_L = (S_L + S_L,adv) / 2 from its
+advisory and moved to the constant side. With r_i = g_i - g_i,tar (CTG target of eq 19, held
+constant over the step by eq 20) the measured variable of eqs 23-24 is
+
+    Y = r + dt u_L e_1 + dt M u,     M = -I + (ones on the sub-diagonal)
+
+and the cost J = Y^T Y (eqs 25-26) is strictly convex in the followers' u (M is invertible).
+Constraints: eq 31/32 bounds on u (speed within [0, S_max] and the one-step accel/brake
+limits) and Y >= 0 (eq 33).
+
+Solving:
+1. The unconstrained optimum is Y = 0, u_i = u_{i-1} + r_i / dt; when it lies within the
+   bounds it is the QP's unique solution and cvxopt is not called.
+2. Eq 33 feasibility is checked exactly in O(N): Y_i >= 0 is u_i <= u_{i-1} + r_i / dt, so the
+   largest feasible controls chain, ub_i = min(hi_i, ub_{i-1} + r_i / dt), and the problem is
+   feasible iff lo_i <= ub_i for every i. Feasible -> cvxopt QP -> OPTIMAL.
+3. Infeasible (a follower already too close to brake back to its target gap in one step):
+   slack s >= 0 with Y + s >= 0 and cost J + soft_gap_penalty * s^T s -> SOFTENED.
+4. If cvxopt fails on that too: every follower brakes as hard as eq 31 allows -> FALLBACK.
+The resulting u is clipped into eq 31 (solver round-off) and S_adv = 2 u - S.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+from cvxopt import matrix, solvers
+from numpy.typing import ArrayLike, NDArray
+
+from .messages import Advisory, PlatoonTask, Role, SolverStatus
+
+FloatArray = NDArray[np.float64]
+
+# Per-call cvxopt options (never the global solvers.options): tight enough that solutions
+# match an independent solver to 1e-6 relative.
+CVXOPT_OPTIONS: dict[str, Any] = {
+    "show_progress": False,
+    "abstol": 1e-10,
+    "reltol": 1e-10,
+    "feastol": 1e-10,
+    "maxiters": 100,
+}
+
+
+def control_input_eq16(speed: ArrayLike, advised: ArrayLike) -> FloatArray:
+    """Eq 16: u = (S + S_adv) / 2, the mean speed over the step."""
+    out: FloatArray = (np.asarray(speed, dtype=np.float64) + np.asarray(advised)) / 2.0
+    return out
+
+
+def gaps_eq17(distances: ArrayLike, lengths: ArrayLike) -> FloatArray:
+    """Eq 17 (current gaps): g_i = d_i - d_{i-1} - l_{i-1} for i = 1..N (bumper to bumper)."""
+    d = np.asarray(distances, dtype=np.float64)
+    ln = np.asarray(lengths, dtype=np.float64)
+    out: FloatArray = d[1:] - d[:-1] - ln[:-1]
+    return out
+
+
+def gap_matrix_eq18(n_followers: int, dt: float) -> FloatArray:
+    """Eq 18's B restricted to the followers' rows and columns: dt * M (see module docstring).
+
+    The leader's column (+dt in row 1) multiplies the pinned u_L and is moved to the constant.
+    """
+    m = -np.eye(n_followers) + np.eye(n_followers, k=-1)
+    out: FloatArray = dt * m
+    return out
+
+
+def target_gap_eq19(speed: ArrayLike, time_gap_s: float, standstill_gap_m: float) -> FloatArray:
+    """Eq 19: g_tar(k+1) = S(k) T_g + g_stand (constant time gap policy)."""
+    out: FloatArray = np.asarray(speed, dtype=np.float64) * time_gap_s + standstill_gap_m
+    return out
+
+
+def control_bounds_eq31(
+    speed: ArrayLike, s_max: float, a_acc: float, a_brk: float, dt: float
+) -> tuple[FloatArray, FloatArray]:
+    """Eq 31 (eqs 28 + 30): max(S/2, S + a_Brk dt/2) <= u <= min((S + S_max)/2, S + a_Acc dt/2).
+
+    Empty only for S > S_max + |a_Brk| dt; then the speed limit wins, lo = hi = (S + S_max)/2.
+    """
+    s = np.asarray(speed, dtype=np.float64)
+    lo = np.maximum(s / 2.0, s + 0.5 * a_brk * dt)
+    hi = np.minimum((s + s_max) / 2.0, s + 0.5 * a_acc * dt)
+    lo = np.minimum(lo, hi)
+    return lo, hi
+
+
+def measured_gap_error_eq23(
+    gaps: ArrayLike, targets: ArrayLike, u_leader: float, u: ArrayLike, dt: float
+) -> FloatArray:
+    """Eqs 22-24 after one step: Y = G(k+1) - G_tar, per follower."""
+    uu = np.asarray(u, dtype=np.float64)
+    prev = np.concatenate(([u_leader], uu[:-1]))
+    out: FloatArray = np.asarray(gaps) + (prev - uu) * dt - np.asarray(targets)
+    return out
+
+
+@dataclass(frozen=True, slots=True)
+class FollowerQP:
+    """The follower QP in cvxopt form: min 1/2 u'Pu + q'u  s.t.  G u <= h (eqs 26, 32, 33).
+
+    Rows of G/h: N rows of -Y <= 0 (eq 33), then u <= hi, then -u <= -lo (eq 32).
+    """
+
+    P: FloatArray
+    q: FloatArray
+    G: FloatArray
+    h: FloatArray
+    lo: FloatArray
+    hi: FloatArray
+    const: FloatArray  # c with Y = c + dt M u
+    gaps: FloatArray
+    targets: FloatArray
+    u_leader: float
+    dt: float
+
+    @property
+    def n(self) -> int:
+        return int(self.lo.shape[0])
+
+    def objective(self, u: ArrayLike) -> float:
+        """J = Y'Y (eq 25) at u."""
+        y = measured_gap_error_eq23(self.gaps, self.targets, self.u_leader, u, self.dt)
+        return float(y @ y)
+
+
+def build_follower_qp(task: PlatoonTask) -> FollowerQP:
+    """Assemble eqs 16-33 for one platoon task with numpy."""
+    p = task.params
+    dt = p.dt_s
+    vs = (task.leader, *task.followers)
+    d = np.fromiter((v.distance for v in vs), dtype=np.float64, count=len(vs))
+    ln = np.fromiter((v.length for v in vs), dtype=np.float64, count=len(vs))
+    s = np.fromiter((v.speed for v in vs), dtype=np.float64, count=len(vs))
+    gaps = gaps_eq17(d, ln)
+    targets = target_gap_eq19(s[1:], p.time_gap_s, p.standstill_gap_m)
+    u_leader = float(control_input_eq16(task.leader.speed, task.leader_advisory))
+    lo, hi = control_bounds_eq31(s[1:], task.speed_limit, p.a_acc, p.a_brk, dt)
+    c = gaps - targets
+    c[0] += u_leader * dt
+    bm = gap_matrix_eq18(len(task.followers), dt)
+    big_p = 2.0 * bm.T @ bm
+    q = 2.0 * bm.T @ c
+    n = len(task.followers)
+    eye = np.eye(n)
+    g = np.vstack([-bm, eye, -eye])
+    h = np.concatenate([c, hi, -lo])
+    return FollowerQP(big_p, q, g, h, lo, hi, c, gaps, targets, u_leader, dt)
+
+
+def unconstrained_optimum(qp: FollowerQP) -> FloatArray:
+    """Y = 0: u_i = u_{i-1} + r_i / dt (unique minimiser of J without constraints)."""
+    r = qp.gaps - qp.targets
+    out: FloatArray = qp.u_leader + np.cumsum(r) / qp.dt
+    return out
+
+
+def gap_constraint_feasible_eq33(qp: FollowerQP) -> bool:
+    """Exact O(N) check whether eq 33 (Y >= 0) can hold within the eq 31 bounds."""
+    r_dt = (qp.gaps - qp.targets) / qp.dt
+    ub = qp.u_leader
+    tol = 1e-9
+    for lo, hi, step in zip(qp.lo.tolist(), qp.hi.tolist(), r_dt.tolist(), strict=True):
+        ub = min(hi, ub + step)
+        if lo > ub + tol:
+            return False
+    return True
+
+
+def _cvx(a: FloatArray) -> Any:
+    return matrix(np.ascontiguousarray(a, dtype=np.float64).reshape(a.shape[0], -1), tc="d")
+
+
+def polish_active_set(
+    x: FloatArray, big_p: FloatArray, q: FloatArray, g: FloatArray, h: FloatArray
+) -> FloatArray:
+    """Refine an interior-point solution by solving the KKT system of its active set exactly.
+
+    The QP is strictly convex, so with the right active set this is the unique optimum to
+    machine precision; the refinement is kept only when it is primal feasible with
+    non-negative multipliers (otherwise the interior-point point is returned unchanged).
+    """
+    slack = h - g @ x
+    active = slack <= 1e-7 * (1.0 + np.abs(h))
+    if not np.any(active):
+        try:
+            cand = np.linalg.solve(big_p, -q)
+        except np.linalg.LinAlgError:
+            return x
+        return cand if np.all(g @ cand <= h + 1e-9) else x
+    ga = g[active]
+    n, m = big_p.shape[0], ga.shape[0]
+    kkt = np.zeros((n + m, n + m))
+    kkt[:n, :n] = big_p
+    kkt[:n, n:] = ga.T
+    kkt[n:, :n] = ga
+    rhs = np.concatenate([-q, h[active]])
+    try:
+        sol = np.linalg.solve(kkt, rhs)
+    except np.linalg.LinAlgError:
+        return x
+    cand, lam = sol[:n], sol[n:]
+    if (
+        np.all(np.isfinite(sol))
+        and np.all(g @ cand <= h + 1e-9 * (1.0 + np.abs(h)))
+        and np.all(lam >= -1e-9)
+    ):
+        return cand
+    return x
+
+
+def solve_qp_cvxopt(
+    big_p: FloatArray, q: FloatArray, g: FloatArray, h: FloatArray
+) -> FloatArray | None:
+    """min 1/2 x'Px + q'x s.t. Gx <= h with cvxopt.solvers.qp (+ active-set polish).
+
+    Returns None when cvxopt fails, raises inside (e.g. an infeasible problem) or stops at a
+    point that is not feasible to 1e-6; an 'unknown' status with a feasible point (stalled at
+    the tight tolerances) is accepted, since the polish makes it exact.
+    """
+    try:
+        sol = solvers.qp(_cvx(big_p), _cvx(q), _cvx(g), _cvx(h), options=CVXOPT_OPTIONS)
+    except (ValueError, ArithmeticError):
+        return None
+    if sol["x"] is None or sol["status"] not in ("optimal", "unknown"):
+        return None
+    x = np.asarray(sol["x"], dtype=np.float64).ravel()
+    if not np.all(np.isfinite(x)) or np.any(g @ x > h + 1e-6 * (1.0 + np.abs(h))):
+        return None
+    return polish_active_set(x, big_p, q, g, h)
+
+
+def solve_hard_cvxopt(qp: FollowerQP) -> FloatArray | None:
+    """cvxopt on the hard problem (eqs 26, 32, 33); None when it fails."""
+    return solve_qp_cvxopt(qp.P, qp.q, qp.G, qp.h)
+
+
+def build_soft_qp(qp: FollowerQP, penalty: float) -> tuple[FloatArray, ...]:
+    """Softened eq 33: variables [u; s], Y + s >= 0, s >= 0, cost J + penalty s's (cvxopt form)."""
+    n = qp.n
+    bm = gap_matrix_eq18(n, qp.dt)
+    eye = np.eye(n)
+    zero = np.zeros((n, n))
+    big_p = np.block([[2.0 * bm.T @ bm, zero], [zero, 2.0 * penalty * eye]])
+    q = np.concatenate([qp.q, np.zeros(n)])
+    g = np.block([[-bm, -eye], [eye, zero], [-eye, zero], [zero, -eye]])
+    h = np.concatenate([qp.const, qp.hi, -qp.lo, np.zeros(n)])
+    return big_p, q, g, h
+
+
+def solve_soft_cvxopt(qp: FollowerQP, penalty: float) -> FloatArray | None:
+    """cvxopt on the softened problem; returns the followers' u or None."""
+    x = solve_qp_cvxopt(*build_soft_qp(qp, penalty))
+    return None if x is None else x[: qp.n]
+
+
+def solve_followers(task: PlatoonTask) -> tuple[FloatArray, SolverStatus]:
+    """Followers' controls u (clipped into eq 31) and the solver status."""
+    qp = build_follower_qp(task)
+    u_free = unconstrained_optimum(qp)
+    u: FloatArray | None
+    if np.all(u_free >= qp.lo) and np.all(u_free <= qp.hi):
+        u, status = u_free, SolverStatus.OPTIMAL
+    else:
+        u = solve_hard_cvxopt(qp) if gap_constraint_feasible_eq33(qp) else None
+        status = SolverStatus.OPTIMAL
+        if u is None:
+            u, status = solve_soft_cvxopt(qp, task.params.soft_gap_penalty), SolverStatus.SOFTENED
+        if u is None:
+            u, status = qp.lo.copy(), SolverStatus.FALLBACK
+    return np.clip(u, qp.lo, qp.hi), status
+
+
+def optimize_platoon(task: PlatoonTask) -> tuple[Advisory, ...]:
+    """Follower advisories of one platoon task, in ``task.followers`` order (role FOLLOWER)."""
+    u, status = solve_followers(task)
+    p = task.params
+    s = np.asarray([f.speed for f in task.followers], dtype=np.float64)
+    adv = 2.0 * u - s
+    lo_s = np.clip(s + p.a_brk * p.dt_s, 0.0, task.speed_limit)
+    hi_s = np.clip(s + p.a_acc * p.dt_s, 0.0, task.speed_limit)
+    adv = np.clip(adv, np.minimum(lo_s, hi_s), hi_s)
+    return tuple(
+        Advisory(
+            vehicle_id=f.vehicle_id,
+            speed=float(v),
+            role=Role.FOLLOWER,
+            platoon_id=task.platoon_id,
+            signal_id=task.signal_id,
+            tick=task.tick,
+            issued_at=task.issued_at,
+            valid_until=task.valid_until,
+            status=status,
+        )
+        for f, v in zip(task.followers, adv.tolist(), strict=True)
+    )

@@ -1,0 +1,58 @@
+"""Shared kinematics of the advisory (paper eq 2 and the one-step reachable speed set).
+
+All functions accept numpy arrays or scalars and broadcast; the planner calls them once per lane
+with every vehicle of the lane.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+from numpy.typing import ArrayLike, NDArray
+
+FloatArray = NDArray[np.float64]
+
+
+def min_time_to_intersection_eq2(
+    distance: ArrayLike, speed: ArrayLike, s_max: ArrayLike, a_acc: float
+) -> FloatArray:
+    """Eq 2: minimum time to reach the stop line, accelerating at a_Acc to S_max, then cruising.
+
+    Corner cases the paper leaves open:
+    - distance shorter than the acceleration distance (S_max^2 - S^2) / (2 a_Acc): the vehicle
+      reaches the line while still accelerating, t = (sqrt(S^2 + 2 a_Acc d) - S) / a_Acc;
+    - speed above S_max: it is counted as S_max (the advisory never asks for more than the
+      limit, and the paper's formula would credit it a negative acceleration time).
+    """
+    d = np.maximum(np.asarray(distance, dtype=np.float64), 0.0)
+    smax = np.asarray(s_max, dtype=np.float64)
+    s = np.minimum(np.asarray(speed, dtype=np.float64), smax)
+    acc_dist = (smax * smax - s * s) / (2.0 * a_acc)
+    full = (smax - s) / a_acc + (d - acc_dist) / smax
+    short = (np.sqrt(s * s + 2.0 * a_acc * d) - s) / a_acc
+    out: FloatArray = np.where(d >= acc_dist, full, short)
+    return out
+
+
+def reachable_speed_bounds(
+    speed: ArrayLike, s_max: ArrayLike, a_acc: float, a_brk: float, dt: float
+) -> tuple[FloatArray, FloatArray]:
+    """One-step reachable set [S + a_Brk dt, S + a_Acc dt] intersected with [0, S_max].
+
+    When the two sets are disjoint (a vehicle faster than S_max + |a_Brk| dt) the speed limit
+    wins: both bounds collapse to S_max, because an advisory must never exceed the limit.
+    """
+    s = np.asarray(speed, dtype=np.float64)
+    smax = np.asarray(s_max, dtype=np.float64)
+    lo = np.clip(s + a_brk * dt, 0.0, smax)
+    hi = np.clip(s + a_acc * dt, 0.0, smax)
+    lo = np.minimum(lo, hi)
+    return lo, hi
+
+
+def clamp_reachable(
+    target: ArrayLike, speed: ArrayLike, s_max: ArrayLike, a_acc: float, a_brk: float, dt: float
+) -> FloatArray:
+    """Clamp a wanted speed into the one-step reachable set (see reachable_speed_bounds)."""
+    lo, hi = reachable_speed_bounds(speed, s_max, a_acc, a_brk, dt)
+    out: FloatArray = np.clip(np.asarray(target, dtype=np.float64), lo, hi)
+    return out

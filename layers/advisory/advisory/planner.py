@@ -1,0 +1,194 @@
+"""One signal tick of the platoon assigner: BSMs + SPaT + MAP -> platoons, leader advisories, tasks.
+
+Steps (paper §3.2.1-3.2.2, see platoons.py and leader.py for the rules):
+1. ``imap.check_spat`` (ValueError when the SPaT does not fit the MAP);
+2. per vehicle id the newest BSM that is not more than ``_FUTURE_S`` (1 s) ahead of the SPaT;
+   it is rejected as ``stale`` when older than ``params.max_bsm_age_s`` (``future`` when it has
+   only future BSMs). Positions are used as reported (no extrapolation to the SPaT time);
+3. map matching (mapmatch.py), unmatched vehicles rejected with the matcher's reason;
+4. per lane: green windows of its signal group, nearest-first target arrivals and platoons;
+5. leader advisories; one PlatoonTask per platoon with followers.
+Nothing here reads a clock: all times derive from ``spat.timestamp``.
+"""
+
+from __future__ import annotations
+
+from collections import OrderedDict
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from .leader import leader_speed
+from .mapmatch import MatchedVehicle, PreparedMap
+from .messages import (
+    BSM,
+    Advisory,
+    AdvisoryParams,
+    IntersectionMap,
+    PlatoonTask,
+    Role,
+    SPaT,
+    VehicleState,
+)
+from .platoons import GreenWindow, Platoon, form_platoons, green_windows
+
+_FUTURE_S = 1.0
+REASON_STALE = "stale"
+REASON_FUTURE = "future"
+
+_CACHE_SIZE = 64
+_prepared_cache: OrderedDict[int, PreparedMap] = OrderedDict()
+
+
+@dataclass(frozen=True, slots=True)
+class Rejection:
+    vehicle_id: str
+    reason: str
+
+
+@dataclass(frozen=True, slots=True)
+class IntersectionPlan:
+    signal_id: str
+    tick: int
+    matched: tuple[MatchedVehicle, ...]
+    platoons: tuple[Platoon, ...]
+    leader_advisories: tuple[Advisory, ...]
+    tasks: tuple[PlatoonTask, ...]
+    rejected: tuple[Rejection, ...]
+
+    def distances(self) -> dict[str, float]:
+        """Vehicle id -> m to the stop line (the §3.1 signal history row)."""
+        return {v.vehicle_id: v.distance for v in self.matched}
+
+
+def prepare_map(imap: IntersectionMap) -> PreparedMap:
+    """PreparedMap of ``imap``, cached by object identity (MAP models are frozen)."""
+    key = id(imap)
+    hit = _prepared_cache.get(key)
+    if hit is not None and hit.imap is imap:
+        _prepared_cache.move_to_end(key)
+        return hit
+    prepared = PreparedMap(imap)
+    _prepared_cache[key] = prepared
+    while len(_prepared_cache) > _CACHE_SIZE:
+        _prepared_cache.popitem(last=False)
+    return prepared
+
+
+def select_bsms(
+    spat_timestamp: float, bsms: Sequence[BSM], max_age_s: float
+) -> tuple[list[BSM], list[Rejection]]:
+    """Newest usable BSM per vehicle (input order of first appearance) and the rejections."""
+    newest: dict[str, BSM] = {}
+    future: set[str] = set()
+    for m in bsms:
+        if m.timestamp > spat_timestamp + _FUTURE_S:
+            future.add(m.vehicle_id)
+            continue
+        cur = newest.get(m.vehicle_id)
+        if cur is None or m.timestamp >= cur.timestamp:
+            newest[m.vehicle_id] = m
+    fresh: list[BSM] = []
+    rejected: list[Rejection] = []
+    for vid, m in newest.items():
+        if m.timestamp < spat_timestamp - max_age_s:
+            rejected.append(Rejection(vid, REASON_STALE))
+        else:
+            fresh.append(m)
+    rejected.extend(Rejection(vid, REASON_FUTURE) for vid in sorted(future - newest.keys()))
+    return fresh, rejected
+
+
+def plan_intersection(
+    spat: SPaT,
+    imap: IntersectionMap,
+    bsms: Sequence[BSM],
+    params: AdvisoryParams,
+    prepared: PreparedMap | None = None,
+) -> IntersectionPlan:
+    """Plan one tick of one signal (see the module docstring)."""
+    imap.check_spat(spat)
+    pm = prepared if prepared is not None else prepare_map(imap)
+    if pm.imap is not imap and pm.imap != imap:
+        raise ValueError("prepared matcher belongs to another MAP")
+    fresh, rejected = select_bsms(spat.timestamp, bsms, params.max_bsm_age_s)
+    matched, unmatched = pm.match(fresh, params)
+    rejected.extend(Rejection(vid, reason) for vid, reason in unmatched)
+
+    by_lane: dict[str, list[MatchedVehicle]] = {}
+    for v in matched:
+        by_lane.setdefault(v.lane_id, []).append(v)
+    tick = spat.tick
+    issued = spat.timestamp
+    valid = issued + params.advisory_validity_s
+    platoons: list[Platoon] = []
+    leaders: list[Advisory] = []
+    tasks: list[PlatoonTask] = []
+    windows_of: dict[str, tuple[GreenWindow, ...]] = {}
+    for lane in pm.lanes:
+        vehicles = by_lane.get(lane.lane_id)
+        if not vehicles:
+            continue
+        windows = windows_of.get(lane.signal_group)
+        if windows is None:
+            windows = green_windows(spat, lane.signal_group, params.max_green_windows)
+            windows_of[lane.signal_group] = windows
+        for pl in form_platoons(
+            spat.signal_id,
+            tick,
+            lane.lane_id,
+            lane.signal_group,
+            lane.speed_limit,
+            vehicles,
+            windows,
+            params,
+        ):
+            platoons.append(pl)
+            lead = pl.leader
+            speed, status = leader_speed(
+                lead.distance, lead.speed, pl.speed_limit, pl.window, pl.target_arrival_s, params
+            )
+            leaders.append(
+                Advisory(
+                    vehicle_id=lead.vehicle_id,
+                    speed=speed,
+                    role=Role.LEADER,
+                    platoon_id=pl.platoon_id,
+                    signal_id=spat.signal_id,
+                    tick=tick,
+                    issued_at=issued,
+                    valid_until=valid,
+                    status=status,
+                )
+            )
+            if len(pl.vehicles) > 1:
+                tasks.append(
+                    PlatoonTask(
+                        signal_id=spat.signal_id,
+                        tick=tick,
+                        platoon_id=pl.platoon_id,
+                        lane_id=pl.lane_id,
+                        window=pl.window,
+                        issued_at=issued,
+                        valid_until=valid,
+                        speed_limit=pl.speed_limit,
+                        leader=_state(lead),
+                        leader_advisory=speed,
+                        followers=tuple(_state(f) for f in pl.followers),
+                        params=params,
+                    )
+                )
+    return IntersectionPlan(
+        signal_id=spat.signal_id,
+        tick=tick,
+        matched=tuple(matched),
+        platoons=tuple(platoons),
+        leader_advisories=tuple(leaders),
+        tasks=tuple(tasks),
+        rejected=tuple(rejected),
+    )
+
+
+def _state(v: MatchedVehicle) -> VehicleState:
+    return VehicleState(
+        vehicle_id=v.vehicle_id, distance=v.distance, speed=v.speed, length=v.length
+    )

@@ -1,0 +1,84 @@
+"""plan_intersection end to end on the synthetic 4-approach intersection."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+from advisory.follower import optimize_platoon
+from advisory.messages import AdvisoryParams, Role, SignalState, SolverStatus
+from advisory.planner import plan_intersection
+from test_core_support import S_MAX, bsm_on, four_way_map, spat
+
+PARAMS = AdvisoryParams()
+
+
+def test_every_matched_vehicle_gets_exactly_one_advisory() -> None:
+    imap = four_way_map()
+    bsms = [bsm_on(imap, "W_0", 20.0 + 30.0 * i, 12.0, f"w{i}") for i in range(9)]
+    bsms += [bsm_on(imap, "S_1", 10.0 + 9.0 * i, 0.0, f"s{i}") for i in range(4)]
+    plan = plan_intersection(spat(), imap, bsms, PARAMS)
+    assert {v.vehicle_id for v in plan.matched} == {b.vehicle_id for b in bsms}
+    advised = [a.vehicle_id for a in plan.leader_advisories]
+    for task in plan.tasks:
+        advised += [a.vehicle_id for a in optimize_platoon(task)]
+    assert sorted(advised) == sorted(b.vehicle_id for b in bsms)
+    assert len(plan.tasks) == sum(1 for p in plan.platoons if len(p.vehicles) > 1)
+
+
+def test_case_i_leader_gets_speed_limit_and_fields() -> None:
+    imap = four_way_map()
+    s = spat()
+    plan = plan_intersection(s, imap, [bsm_on(imap, "W_0", 100.0, 15.0, "a")], PARAMS)
+    (adv,) = plan.leader_advisories
+    assert adv.role is Role.LEADER and adv.status is SolverStatus.CASE_I
+    assert adv.speed == pytest.approx(S_MAX)
+    assert adv.tick == s.tick and adv.issued_at == s.timestamp
+    assert adv.valid_until == s.timestamp + PARAMS.advisory_validity_s
+    assert plan.platoons[0].window == 0
+    assert plan.distances() == {"a": pytest.approx(100.0)}
+
+
+def test_case_ii_leader_slows_down_for_next_green() -> None:
+    imap = four_way_map()
+    # side red for 26 s more: 296 m away needs 296/26 = 11.38 m/s, inside [11.18, S_max].
+    s = spat(main=(SignalState.RED, 40.0), side=(SignalState.RED, 26.0))
+    plan = plan_intersection(s, imap, [bsm_on(imap, "S_0", 296.0, 13.0, "a")], PARAMS)
+    (adv,) = plan.leader_advisories
+    assert adv.status is SolverStatus.OPTIMAL
+    assert plan.platoons[0].window == 1
+    assert adv.speed == pytest.approx(296.0 / 26.0)
+
+
+def test_stale_future_and_duplicate_bsms() -> None:
+    imap = four_way_map()
+    old = bsm_on(imap, "W_0", 80.0, 10.0, "a", ts=990.0)
+    new = bsm_on(imap, "W_0", 60.0, 10.0, "a", ts=999.5)
+    stale = bsm_on(imap, "W_1", 60.0, 10.0, "b", ts=997.0)
+    future = bsm_on(imap, "W_1", 60.0, 10.0, "c", ts=1001.5)
+    plan = plan_intersection(spat(), imap, [new, old, stale, future], PARAMS)
+    assert plan.distances() == {"a": pytest.approx(60.0)}
+    assert {(r.vehicle_id, r.reason) for r in plan.rejected} == {("b", "stale"), ("c", "future")}
+
+
+def test_spat_of_another_signal_or_missing_group_raises() -> None:
+    imap = four_way_map()
+    with pytest.raises(ValueError, match="signal_id"):
+        plan_intersection(spat(signal_id="J9"), imap, [], PARAMS)
+
+
+def test_all_advisories_finite_and_in_range_in_a_dense_scene() -> None:
+    imap = four_way_map()
+    bsms = []
+    for lane in ("W_0", "W_1", "E_0", "S_0", "N_1"):
+        bsms += [
+            bsm_on(imap, lane, 3.0 + 7.5 * i, float(min(i, 14)), f"{lane}-{i}") for i in range(30)
+        ]
+    for s in (spat(), spat(main=(SignalState.YELLOW, 2.0)), spat(main=(SignalState.RED, 30.0))):
+        plan = plan_intersection(s, imap, bsms, PARAMS)
+        advs = list(plan.leader_advisories)
+        for task in plan.tasks:
+            advs += optimize_platoon(task)
+        assert len(advs) == len(bsms)
+        for a in advs:
+            assert math.isfinite(a.speed) and 0.0 <= a.speed <= S_MAX
