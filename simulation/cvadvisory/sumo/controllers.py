@@ -1,0 +1,237 @@
+"""Controllers other than `none`: SUMO's GLOSA device and our cloud advisory.
+
+`sumo-glosa`: SUMO's device.glosa on the CV types only, range = our advisory range (the longest
+MAP approach), min-speed = S_max - 10 mph, max-speedfactor 1.0 (never above the limit).
+`cloud`: per message period, BSMs up, SPaTs in, advisories down and applied with setSpeed; an
+advisory is released (setSpeed -1) once it expires or disappears, so a silent cloud degrades to
+normal driving.
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Callable, Mapping, Sequence, Set
+from typing import Any
+
+import traci.constants as tc
+
+from advisory.messages import IntersectionMap
+
+from ..cloud.api import CloudSession, TickTiming
+from .intersections import approach_length
+from .v2x import SignalProgram, build_bsm
+
+MPH = 0.44704
+GLOSA_MIN_OFFSET_MPS = 10.0 * MPH
+
+TICK_FIELDS = (
+    "time_s",
+    "vehicle_id",
+    "signal_id",
+    "adv_tick",
+    "new",
+    "role",
+    "status",
+    "advised_speed",
+    "speed",
+    "applied",
+    "upload_ms",
+    "processing_ms",
+    "download_ms",
+    "e2e_ms",
+)
+SIGNAL_FIELDS = (
+    "time_s",
+    "signal_id",
+    "tick",
+    "complete",
+    "processing_ms",
+    "platoons",
+    "optimizers_expected",
+    "optimizers_done",
+    "cvs",
+)
+
+
+def glosa_options(maps: Sequence[IntersectionMap]) -> list[str]:
+    """SUMO options of the GLOSA baseline, from the MAPs (range and speed limit)."""
+    rng = math.ceil(max(approach_length(m) for m in maps))
+    s_max = max(a.speed_limit for m in maps for a in m.approaches)
+    return [
+        "--device.glosa.range",
+        str(rng),
+        "--device.glosa.min-speed",
+        f"{max(0.0, s_max - GLOSA_MIN_OFFSET_MPS):.3f}",
+        "--device.glosa.max-speedfactor",
+        "1.0",
+    ]
+
+
+class CloudAdvisor:
+    """The `cloud` controller: one tick of BSM upload, SPaT put, advisory download and apply."""
+
+    def __init__(
+        self,
+        session: CloudSession,
+        programs: Mapping[str, SignalProgram],
+        maps: Sequence[IntersectionMap],
+        t0: float,
+        pacing: str,
+        budget_s: float,
+        set_speed: Callable[[str, float], None],
+    ) -> None:
+        self.session = session
+        self.programs = dict(programs)
+        self.t0 = t0
+        self.pacing = pacing
+        self.budget_s = budget_s
+        self._set_speed = set_speed
+        self.active: dict[str, float] = {}  # vehicle -> valid_until of the applied advisory
+        self.applied_speed: dict[str, float] = {}
+        self.seen: dict[str, tuple[str, int]] = {}  # vehicle -> (signal, tick) last seen
+        self.processing: dict[tuple[str, int], float | None] = {}
+        self.pending: dict[str, tuple[int, float]] = {}
+        self.pending_time = 0.0
+        session.load_intersections(maps, {sid: p.plan for sid, p in self.programs.items()})
+
+    # -- advisory lifetime -------------------------------------------------------------
+    def _release(self, vid: str) -> None:
+        self.active.pop(vid, None)
+        self.applied_speed.pop(vid, None)
+        self._set_speed(vid, -1.0)
+
+    def expire(self, sim_t: float) -> None:
+        """Release every applied advisory whose valid_until lies in the past."""
+        if not self.active:
+            return
+        now = self.t0 + sim_t
+        for vid in [v for v, until in self.active.items() if until < now]:
+            self._release(vid)
+
+    def forget(self, vid: str) -> None:
+        """The vehicle left the simulation."""
+        self.active.pop(vid, None)
+        self.applied_speed.pop(vid, None)
+        self.seen.pop(vid, None)
+
+    # -- timing ------------------------------------------------------------------------
+    def _signal_rows(
+        self, sim_t: float, ticks: Mapping[str, tuple[int, float]], got: Mapping[str, TickTiming]
+    ) -> list[dict[str, object]]:
+        rows: list[dict[str, object]] = []
+        for sid, (tick, _put) in ticks.items():
+            tm = got.get(sid)
+            proc = tm.processing_ms if tm is not None and tm.tick == tick else None
+            self.processing[(sid, tick)] = proc
+            rows.append(
+                {
+                    "time_s": sim_t,
+                    "signal_id": sid,
+                    "tick": tick,
+                    "complete": int(bool(tm and tm.complete)),
+                    "processing_ms": proc,
+                    "platoons": tm.platoons if tm else None,
+                    "optimizers_expected": tm.optimizers_expected if tm else None,
+                    "optimizers_done": tm.optimizers_done if tm else None,
+                    "cvs": tm.cvs if tm else None,
+                }
+            )
+        if len(self.processing) > 64 * max(1, len(self.programs)):
+            for key in list(self.processing)[: len(self.processing) // 2]:
+                del self.processing[key]
+        return rows
+
+    def flush(self) -> list[dict[str, object]]:
+        """Timing of the last realtime tick (lockstep has nothing pending)."""
+        if not self.pending:
+            return []
+        got = self.session.wait_for_ticks(self.pending, self.budget_s)
+        rows = self._signal_rows(self.pending_time, self.pending, got)
+        self.pending = {}
+        return rows
+
+    # -- one tick ----------------------------------------------------------------------
+    def tick(
+        self,
+        sim_t: float,
+        cvs: Mapping[str, Mapping[int, Any]],
+        lengths: Mapping[str, float],
+        compliant: Set[str],
+        tls: Mapping[str, tuple[int, float]],
+    ) -> tuple[list[dict[str, object]], list[dict[str, object]]]:
+        """BSMs of `cvs` (subscription results) up, SPaTs in, advisories down and applied.
+
+        Returns the per-CV rows (vehicles holding a valid advisory) and the per-signal rows.
+        """
+        started = time.perf_counter()
+        now = self.t0 + sim_t
+        sig_rows: list[dict[str, object]] = []
+        if self.pending:  # realtime: whatever the previous tick produced by now
+            got = self.session.wait_for_ticks(self.pending, 0.0)
+            sig_rows += self._signal_rows(self.pending_time, self.pending, got)
+            self.pending = {}
+        bsms = [
+            build_bsm(
+                vid,
+                now,
+                r[tc.VAR_POSITION],
+                r[tc.VAR_SPEED],
+                r[tc.VAR_ANGLE],
+                r[tc.VAR_ACCELERATION],
+                lengths.get(vid, 5.0),
+            )
+            for vid, r in cvs.items()
+        ]
+        up = self.session.put_bsms(bsms)
+        ticks: dict[str, tuple[int, float]] = {}
+        for sid, prog in self.programs.items():
+            phase, next_switch = tls[sid]
+            spat = prog.spat(now, phase, next_switch - sim_t)
+            put = self.session.put_spat(spat)
+            ticks[sid] = (spat.tick, put.value)
+        if self.pacing == "lockstep":
+            remaining = max(0.0, self.budget_s - (time.perf_counter() - started))
+            got = self.session.wait_for_ticks(ticks, remaining)
+            sig_rows += self._signal_rows(sim_t, ticks, got)
+        else:
+            self.pending, self.pending_time = ticks, sim_t
+        down = self.session.get_advisories(list(cvs))
+        up_ms, down_ms = up.elapsed_s * 1000.0, down.elapsed_s * 1000.0
+        rows: list[dict[str, object]] = []
+        for vid in cvs:
+            adv = down.value.get(vid)
+            if adv is None or adv.valid_until < now:
+                if vid in self.active:
+                    self._release(vid)
+                continue
+            key = (adv.signal_id, adv.tick)
+            new = self.seen.get(vid) != key
+            self.seen[vid] = key
+            proc = self.processing.get(key)
+            e2e = up_ms + proc + down_ms if new and proc is not None else None
+            applied = vid in compliant
+            if applied:
+                if self.applied_speed.get(vid) != adv.speed:
+                    self._set_speed(vid, adv.speed)
+                    self.applied_speed[vid] = adv.speed
+                self.active[vid] = adv.valid_until
+            rows.append(
+                {
+                    "time_s": sim_t,
+                    "vehicle_id": vid,
+                    "signal_id": adv.signal_id,
+                    "adv_tick": adv.tick,
+                    "new": int(new),
+                    "role": adv.role.value,
+                    "status": adv.status.value,
+                    "advised_speed": round(adv.speed, 4),
+                    "speed": round(float(cvs[vid][tc.VAR_SPEED]), 4),
+                    "applied": int(applied),
+                    "upload_ms": round(up_ms, 3),
+                    "processing_ms": None if proc is None else round(proc, 3),
+                    "download_ms": round(down_ms, 3),
+                    "e2e_ms": None if e2e is None else round(e2e, 3),
+                }
+            )
+        return rows, sig_rows
