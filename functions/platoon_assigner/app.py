@@ -1,0 +1,257 @@
+"""PlatoonAssigner: Kinesis batch of SPaT records -> platoons, leader advisories, optimizer invokes.
+
+One shared function serves every signal: each stream's event source mapping feeds it, and the
+signal is taken from the SPaT record (``signal_id``); its MAP comes from the intersection table.
+
+Per record (paper §3.1): parse -> MAP (cached) -> duplicate check -> Query the MAP's tiles of
+the trajectory table -> ``plan_intersection`` -> leader advisories (never-older conditional
+writes) -> one async optimizer invoke per platoon with followers -> history row.
+
+Error classes (decided per class, so a poison record never blocks the shard):
+- malformed record (bad base64/JSON, SPaT schema), unknown signal (no MAP), corrupt MAP item,
+  SPaT that does not fit its MAP: logged rejection + ``RejectedRecords`` metric; the record
+  *succeeds* (retrying cannot fix it), so it is not a batch item failure;
+- duplicate (same signal+tick earlier in this batch, or the history row already has
+  ``assigner_done_at``): logged, ``DuplicateRecords``, success;
+- transient AWS errors (botocore errors, throttling, exhausted transaction/unprocessed retries,
+  non-202 invokes): raised -> batch item failure; the mapping retries from that record
+  (MaximumRetryAttempts 2, bisect, then the SpatFailureQueue). A retry redoes the whole tick,
+  which is safe: advisories of the same tick overwrite themselves, the history row is an UpdateItem.
+Environment is read once, when ``Deps`` is first built (cold start).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass, field
+from functools import partial
+from typing import Any
+
+from advisory.messages import IntersectionMap, SPaT
+from advisory.planner import plan_intersection
+from advisory.tiles import tiles_for_map
+from advisory_cloud.invoker import OptimizerInvoker, lambda_client
+from advisory_cloud.observability import Metric, count, logger, metrics
+from advisory_cloud.repositories import (
+    AdvisoryRepository,
+    HistoryRepository,
+    IntersectionRepository,
+    TickRecord,
+    TrajectoryRepository,
+    dynamodb_client,
+)
+from advisory_cloud.settings import Settings
+from aws_lambda_powertools.utilities.batch import (
+    BatchProcessor,
+    EventType,
+    process_partial_response,
+)
+from aws_lambda_powertools.utilities.batch.types import PartialItemFailureResponse
+from aws_lambda_powertools.utilities.data_classes.kinesis_stream_event import KinesisStreamRecord
+from aws_lambda_powertools.utilities.parser.models import (
+    KinesisDataStreamRecord,
+    KinesisDataStreamRecordPayload,
+)
+from aws_lambda_powertools.utilities.typing import LambdaContext
+from pydantic import Json, ValidationError
+
+
+class SpatPayload(KinesisDataStreamRecordPayload):
+    # The parent's validator base64-decodes ``data``; Json then parses it into a SPaT.
+    data: Json[SPaT]  # type: ignore[assignment]
+
+
+class SpatRecord(KinesisDataStreamRecord):
+    """A Kinesis Data Streams record whose decoded data validates as a SPaT."""
+
+    kinesis: SpatPayload
+
+
+@dataclass
+class Deps:
+    """Everything the handler touches outside the pure core (tests inject their own)."""
+
+    settings: Settings
+    intersections: IntersectionRepository
+    trajectories: TrajectoryRepository
+    advisories: AdvisoryRepository
+    history: HistoryRepository
+    invoker: OptimizerInvoker
+    clock: Callable[[], float] = time.time
+    _tiles: dict[tuple[str, int], tuple[str, ...]] = field(default_factory=dict)
+
+    @classmethod
+    def from_env(
+        cls,
+        env: Mapping[str, str],
+        dynamodb: Any | None = None,
+        lambda_: Any | None = None,
+    ) -> Deps:
+        settings = Settings.from_env(env)
+        if settings.optimizer_function is None:
+            raise ValueError("OPTIMIZER_FUNCTION must be set for the platoon assigner")
+        ddb = dynamodb if dynamodb is not None else dynamodb_client()
+        lam = lambda_ if lambda_ is not None else lambda_client()
+        pool = ThreadPoolExecutor(max_workers=16, thread_name_prefix="assigner")
+        return cls(
+            settings=settings,
+            intersections=IntersectionRepository(
+                ddb, settings.intersection_table, speed_limit_cap=settings.speed_limit_mps
+            ),
+            trajectories=TrajectoryRepository(ddb, settings.trajectory_table, pool),
+            advisories=AdvisoryRepository(ddb, settings.advisory_table, pool),
+            history=HistoryRepository(ddb, settings.history_table),
+            invoker=OptimizerInvoker(lam, settings.optimizer_function, pool),
+        )
+
+    def tiles(self, signal_id: str, imap: IntersectionMap) -> tuple[str, ...]:
+        key = (signal_id, id(imap))
+        hit = self._tiles.get(key)
+        if hit is None:
+            hit = tiles_for_map(imap, self.settings.tile_size_m)
+            # A re-cached MAP is a new object: forget the tiles of the signal's old one.
+            self._tiles = {k: v for k, v in self._tiles.items() if k[0] != signal_id}
+            self._tiles[key] = hit
+        return hit
+
+
+def _reject(reason: str, record: KinesisStreamRecord, detail: str) -> None:
+    count(Metric.REJECTED_RECORDS)
+    logger.warning(
+        "rejected SPaT record",
+        extra={
+            "reason": reason,
+            "detail": detail[:1000],
+            "sequence_number": record.kinesis.sequence_number,
+            "event_source_arn": record.event_source_arn,
+        },
+    )
+
+
+def process_record(record: KinesisStreamRecord, deps: Deps, seen: set[tuple[str, int]]) -> None:
+    """One SPaT record; returns normally on success, rejection or duplicate; raises if transient."""
+    try:
+        _process(record, deps, seen)
+    except Exception:
+        # The batch processor turns this into a batch item failure; log why first.
+        logger.exception(
+            "transient failure, record will be retried",
+            extra={"sequence_number": record.kinesis.sequence_number},
+        )
+        raise
+
+
+def _process(record: KinesisStreamRecord, deps: Deps, seen: set[tuple[str, int]]) -> None:
+    started = time.perf_counter()
+    logger.set_correlation_id(None)
+    try:
+        spat = SpatRecord.model_validate(record.raw_event).kinesis.data
+    except ValidationError as err:
+        _reject("invalid_record", record, str(err))
+        return
+    key = (spat.signal_id, spat.tick)
+    logger.set_correlation_id(f"{spat.signal_id}:{spat.tick}")
+    if key in seen:
+        count(Metric.DUPLICATE_RECORDS)
+        logger.info(
+            "duplicate SPaT in batch", extra={"sequence_number": record.kinesis.sequence_number}
+        )
+        return
+    try:
+        imap = deps.intersections.get(spat.signal_id)
+    except (ValueError, ValidationError) as err:
+        _reject("corrupt_map", record, str(err))
+        return
+    if imap is None:
+        _reject("unknown_signal", record, f"no MAP for signal {spat.signal_id!r}")
+        return
+    if deps.history.assigner_done(spat.signal_id, spat.tick):
+        seen.add(key)
+        count(Metric.DUPLICATE_RECORDS)
+        logger.info(
+            "tick already assigned", extra={"sequence_number": record.kinesis.sequence_number}
+        )
+        return
+
+    read = deps.trajectories.nearby(deps.tiles(spat.signal_id, imap))
+    params = deps.settings.advisory_params()
+    try:
+        plan = plan_intersection(spat, imap, read.bsms, params)
+    except ValueError as err:
+        _reject("spat_does_not_fit_map", record, str(err))
+        return
+
+    now = deps.clock()
+    ttl = int(now + deps.settings.history_ttl_s)
+    written = deps.advisories.write(plan.leader_advisories, written_at=now, ttl=ttl)
+    leaders_written_at = deps.clock()
+    deps.invoker.invoke_all(plan.tasks)
+    deps.history.record_tick(
+        TickRecord(
+            signal_id=spat.signal_id,
+            tick=spat.tick,
+            spat_timestamp=spat.timestamp,
+            distances=plan.distances(),
+            platoons=len(plan.platoons),
+            optimizers_expected=len(plan.tasks),
+            leaders_written_at=leaders_written_at,
+            assigner_done_at=deps.clock(),
+            ttl=ttl,
+        )
+    )
+    seen.add(key)
+
+    elapsed_ms = (time.perf_counter() - started) * 1000.0
+    count(Metric.PROCESSING_MS, elapsed_ms)
+    count(Metric.CVS, len(plan.matched))
+    count(Metric.PLATOONS, len(plan.platoons))
+    count(Metric.REJECTED_BSMS, len(plan.rejected) + read.invalid_items)
+    if written.stale_dropped:
+        count(Metric.STALE_ADVISORIES_DROPPED, written.stale_dropped)
+    logger.info(
+        "tick assigned",
+        extra={
+            "cvs": len(plan.matched),
+            "platoons": len(plan.platoons),
+            "optimizers": len(plan.tasks),
+            "leaders_written": written.written,
+            "stale_dropped": written.stale_dropped,
+            "rejected_bsms": len(plan.rejected),
+            "invalid_items": read.invalid_items,
+            "processing_ms": round(elapsed_ms, 2),
+        },
+    )
+
+
+def handle(
+    event: dict[str, Any], context: LambdaContext | None, deps: Deps
+) -> PartialItemFailureResponse:
+    """The handler body with explicit dependencies (what tests and the local runtime call)."""
+    seen: set[tuple[str, int]] = set()
+    processor = BatchProcessor(event_type=EventType.KinesisDataStreams)
+    return process_partial_response(
+        event=event,
+        record_handler=partial(process_record, deps=deps, seen=seen),
+        processor=processor,
+        context=context,
+    )
+
+
+_deps: Deps | None = None
+
+
+def get_deps() -> Deps:
+    """Build the dependencies once per execution environment (cold start)."""
+    global _deps
+    if _deps is None:
+        _deps = Deps.from_env(os.environ)
+    return _deps
+
+
+@metrics.log_metrics
+def lambda_handler(event: dict[str, Any], context: LambdaContext) -> PartialItemFailureResponse:
+    logger.append_keys(request_id=getattr(context, "aws_request_id", None))
+    return handle(event, context, get_deps())

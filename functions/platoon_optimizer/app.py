@@ -1,0 +1,122 @@
+"""PlatoonOptimizer: one PlatoonTask (async invoke payload) -> follower advisories (paper §3.2.3).
+
+Steps: parse the task (Powertools parser) -> ``optimize_platoon`` (cvxopt QP) -> follower
+advisories under the never-older rule -> ``done_<platoon_id>`` on the tick's history row.
+
+Error classes:
+- invalid task (not a PlatoonTask): logged rejection, ``RejectedRecords`` metric, and an error
+  payload is *returned*: an async invoke that raised would be retried by Lambda to no avail;
+- transient AWS errors: raised, so Lambda's async retry (MaximumRetryAttempts 1,
+  MaximumEventAgeInSeconds 60) and then the OptimizerFailureQueue take over. A retry is safe:
+  same-tick advisories overwrite themselves and ``done_*`` is a plain SET.
+Environment is read once, when ``Deps`` is first built (cold start).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable, Mapping
+from concurrent.futures import ThreadPoolExecutor
+from dataclasses import dataclass
+from typing import Any
+
+from advisory.follower import optimize_platoon
+from advisory.messages import PlatoonTask, SolverStatus
+from advisory_cloud.observability import Metric, count, count_solver_status, logger, metrics
+from advisory_cloud.repositories import AdvisoryRepository, HistoryRepository, dynamodb_client
+from advisory_cloud.settings import Settings
+from aws_lambda_powertools.utilities.parser import parse
+from aws_lambda_powertools.utilities.typing import LambdaContext
+from pydantic import ValidationError
+
+
+@dataclass
+class Deps:
+    settings: Settings
+    advisories: AdvisoryRepository
+    history: HistoryRepository
+    clock: Callable[[], float] = time.time
+
+    @classmethod
+    def from_env(cls, env: Mapping[str, str], dynamodb: Any | None = None) -> Deps:
+        settings = Settings.from_env(env)
+        ddb = dynamodb if dynamodb is not None else dynamodb_client()
+        pool = ThreadPoolExecutor(max_workers=4, thread_name_prefix="optimizer")
+        return cls(
+            settings=settings,
+            advisories=AdvisoryRepository(ddb, settings.advisory_table, pool),
+            history=HistoryRepository(ddb, settings.history_table),
+        )
+
+
+def _optimize(task: PlatoonTask, deps: Deps) -> dict[str, Any]:
+    started = time.perf_counter()
+    logger.set_correlation_id(f"{task.signal_id}:{task.tick}")
+    advisories = optimize_platoon(task)
+    now = deps.clock()
+    ttl = int(now + deps.settings.history_ttl_s)
+    written = deps.advisories.write(advisories, written_at=now, ttl=ttl)
+    deps.history.mark_done(task.signal_id, task.tick, task.platoon_id, deps.clock(), ttl)
+
+    status = advisories[0].status if advisories else SolverStatus.OPTIMAL
+    elapsed_ms = (time.perf_counter() - started) * 1000.0
+    count(Metric.PROCESSING_MS, elapsed_ms)
+    count(Metric.CVS, len(advisories))
+    count_solver_status(status)
+    if written.stale_dropped:
+        count(Metric.STALE_ADVISORIES_DROPPED, written.stale_dropped)
+    logger.info(
+        "platoon optimized",
+        extra={
+            "platoon_id": task.platoon_id,
+            "followers": len(task.followers),
+            "status": status.value,
+            "written": written.written,
+            "stale_dropped": written.stale_dropped,
+            "processing_ms": round(elapsed_ms, 2),
+        },
+    )
+    return {
+        "ok": True,
+        "platoon_id": task.platoon_id,
+        "status": status.value,
+        "written": written.written,
+        "stale_dropped": written.stale_dropped,
+    }
+
+
+def handle(event: Any, context: LambdaContext | None, deps: Deps) -> dict[str, Any]:
+    """The handler body with explicit dependencies (what tests and the local runtime call)."""
+    logger.set_correlation_id(None)
+    if not isinstance(event, dict):
+        return _rejected(f"event is a {type(event).__name__}, not an object")
+    try:
+        # Powertools parser (the functional form of event_parser, which cannot pass deps).
+        task = parse(event=event, model=PlatoonTask)
+    except ValidationError as err:
+        return _rejected(str(err))
+    return _optimize(task, deps)
+
+
+def _rejected(detail: str) -> dict[str, Any]:
+    count(Metric.REJECTED_RECORDS)
+    logger.warning("rejected platoon task", extra={"detail": detail[:1000]})
+    return {"ok": False, "error": "invalid_task", "detail": detail[:1000]}
+
+
+_deps: Deps | None = None
+
+
+def get_deps() -> Deps:
+    """Build the dependencies once per execution environment (cold start)."""
+    global _deps
+    if _deps is None:
+        _deps = Deps.from_env(os.environ)
+    return _deps
+
+
+@metrics.log_metrics
+def lambda_handler(event: Any, context: LambdaContext) -> dict[str, Any]:
+    logger.append_keys(request_id=getattr(context, "aws_request_id", None))
+    return handle(event, context, get_deps())

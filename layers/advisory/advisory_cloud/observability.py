@@ -1,0 +1,45 @@
+"""The one place that creates the Powertools Logger (JSON lines) and Metrics (CloudWatch EMF).
+
+Both read their ``POWERTOOLS_*`` variables when this module is imported, i.e. at cold start.
+"""
+
+from __future__ import annotations
+
+import os
+from enum import StrEnum
+
+from advisory.messages import SolverStatus
+from aws_lambda_powertools import Logger, Metrics
+from aws_lambda_powertools.metrics import MetricUnit
+
+NAMESPACE = os.environ.get("POWERTOOLS_METRICS_NAMESPACE", "CVAdvisory")
+
+logger = Logger(service=os.environ.get("POWERTOOLS_SERVICE_NAME", "cvadvisory"))
+metrics = Metrics(namespace=NAMESPACE)
+
+
+class Metric(StrEnum):
+    PROCESSING_MS = "ProcessingMs"  # handler time for one SPaT record / one platoon task
+    CVS = "CVs"  # CVs map-matched for a tick (assigner) or advised in a platoon (optimizer)
+    PLATOONS = "Platoons"
+    INFEASIBLE_QPS = "InfeasibleQPs"  # follower advisories with status SOFTENED or FALLBACK
+    REJECTED_RECORDS = "RejectedRecords"  # malformed Kinesis records / invalid tasks
+    REJECTED_BSMS = "RejectedBSMs"  # stale/unmatched BSMs and invalid stored trajectory items
+    DUPLICATE_RECORDS = "DuplicateRecords"
+    STALE_ADVISORIES_DROPPED = "StaleAdvisoriesDropped"  # never-older rule kept a newer item
+
+
+_UNITS: dict[Metric, MetricUnit] = {Metric.PROCESSING_MS: MetricUnit.Milliseconds}
+
+
+def count(metric: Metric, value: float = 1.0) -> None:
+    """Add to a metric of the current invocation (flushed by ``metrics.log_metrics``)."""
+    metrics.add_metric(name=metric.value, unit=_UNITS.get(metric, MetricUnit.Count), value=value)
+
+
+def count_solver_status(status: SolverStatus) -> None:
+    """Per-status solver counts (``Solver<Status>``) and ``InfeasibleQPs`` (SOFTENED/FALLBACK)."""
+    name = "Solver" + "".join(part.title() for part in status.value.split("_"))
+    metrics.add_metric(name=name, unit=MetricUnit.Count, value=1.0)
+    infeasible = status in (SolverStatus.SOFTENED, SolverStatus.FALLBACK)
+    count(Metric.INFEASIBLE_QPS, 1.0 if infeasible else 0.0)
