@@ -1,0 +1,417 @@
+"""Kinesis event source mapping emulator: GetRecords polling with Lambda's batch semantics.
+
+One :class:`KinesisMapping` per mapping of template.yaml. It reads every shard of the stream
+with GetRecords (iterator at the mapping's StartingPosition when it starts), forms batches of at
+most BatchSize records (waiting up to MaximumBatchingWindowInSeconds for a full batch), invokes
+the function synchronously with Lambda's Kinesis event, and disposes of each batch like Lambda:
+
+- ReportBatchItemFailures: the lowest failed sequence number is the checkpoint; the records
+  from there on are retried (an invalid or unknown item identifier fails the whole batch);
+- BisectBatchOnFunctionError: a failed batch is split in two halves, each retried in order
+  (splitting does not count towards the retry quota);
+- MaximumRetryAttempts (-1 = forever) and MaximumRecordAgeInSeconds (-1 = forever): records
+  that exhaust them are skipped and described on the OnFailure SQS queue (Lambda's Kinesis
+  failure record with ``KinesisBatchInfo``).
+
+Shards are processed in order, one batch at a time (ParallelizationFactor 1). ``pump`` runs
+everything available in the caller's thread (inproc transport); ``start`` runs one poller
+thread per shard (local transport) that re-polls at once after a non-empty read and otherwise
+long-polls the moto wrapper's put counter (or sleeps ``idle_poll_s``).
+"""
+
+from __future__ import annotations
+
+import base64
+import http.client
+import json
+import threading
+import time
+import uuid
+from collections import Counter, deque
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Any, Protocol
+from urllib.parse import urlsplit
+
+from .lambda_runtime import InvokeResult, iso_now
+
+if TYPE_CHECKING:
+    from mypy_boto3_kinesis.client import KinesisClient
+    from mypy_boto3_sqs.client import SQSClient
+else:
+    KinesisClient = Any
+    SQSClient = Any
+
+Invoke = Callable[[bytes], InvokeResult]
+
+
+class EsmLike(Protocol):
+    """What the emulator needs of a mapping of template.yaml (template.EsmSpec)."""
+
+    @property
+    def stream_name(self) -> str: ...
+    @property
+    def stream_arn(self) -> str: ...
+    @property
+    def batch_size(self) -> int: ...
+    @property
+    def max_batching_window_s(self) -> float: ...
+    @property
+    def starting_position(self) -> str: ...
+    @property
+    def report_batch_item_failures(self) -> bool: ...
+    @property
+    def bisect_on_error(self) -> bool: ...
+    @property
+    def max_retry_attempts(self) -> int: ...
+    @property
+    def max_record_age_s(self) -> int: ...
+    @property
+    def on_failure_queue_url(self) -> str | None: ...
+
+
+@dataclass(frozen=True)
+class StreamRecord:
+    sequence_number: str
+    partition_key: str
+    data: bytes
+    arrival: float  # epoch s (ApproximateArrivalTimestamp)
+
+
+@dataclass
+class _Shard:
+    shard_id: str
+    iterator: str | None
+    buffer: deque[StreamRecord] = field(default_factory=deque)
+    first_seen: float | None = None  # when the oldest buffered record was read
+
+
+@dataclass
+class MappingStats:
+    invocations: int = 0
+    records_ok: int = 0
+    retries: int = 0
+    bisections: int = 0
+    destination_messages: int = 0
+    records_discarded: Counter[str] = field(default_factory=Counter)  # by condition
+
+
+class PutWaiter:
+    """Long-polls the moto wrapper's per-stream put counter (``/_cvadvisory/wait``)."""
+
+    def __init__(self, endpoint: str, stream: str) -> None:
+        parts = urlsplit(endpoint)
+        self._host = parts.hostname or "127.0.0.1"
+        self._port = parts.port or 80
+        self._stream = stream
+        self._conn: http.client.HTTPConnection | None = None
+
+    def wait(self, after: int, timeout_s: float) -> int:
+        """Block until the stream had more than ``after`` puts or timeout; the count now."""
+        path = f"/_cvadvisory/wait?stream={self._stream}&after={after}&timeout={timeout_s}"
+        for _ in range(2):
+            try:
+                if self._conn is None:
+                    self._conn = http.client.HTTPConnection(
+                        self._host, self._port, timeout=timeout_s + 5
+                    )
+                self._conn.request("GET", path)
+                return int(json.loads(self._conn.getresponse().read())["puts"])
+            except (OSError, http.client.HTTPException, ValueError, KeyError):
+                self.close()
+        time.sleep(min(timeout_s, 0.05))
+        return after
+
+    def close(self) -> None:
+        if self._conn is not None:
+            self._conn.close()
+            self._conn = None
+
+
+class KinesisMapping:
+    def __init__(
+        self,
+        spec: EsmLike,
+        function_name: str,
+        function_arn: str,
+        invoke: Invoke,
+        kinesis: KinesisClient,
+        sqs: SQSClient | None,
+        region: str,
+        *,
+        retry_backoff_s: float = 0.0,
+        idle_poll_s: float = 0.25,
+        waiter_factory: Callable[[str], PutWaiter] | None = None,
+        clock: Callable[[], float] = time.time,
+    ) -> None:
+        self.spec = spec
+        self._function = function_name
+        self._function_arn = function_arn
+        self._invoke = invoke
+        self._kinesis = kinesis
+        self._sqs = sqs
+        self._region = region
+        self._backoff = retry_backoff_s
+        self._idle = idle_poll_s
+        self._waiter_factory = waiter_factory
+        self._clock = clock
+        self._role_arn = f"arn:aws:iam::{function_arn.split(':')[4]}:role/{function_name}-role"
+        self._shards: list[_Shard] = []
+        self._stop = threading.Event()
+        self._threads: list[threading.Thread] = []
+        self.stats = MappingStats()
+        self._stats_lock = threading.Lock()
+
+    # Shard iterators -------------------------------------------------------------------------
+    def open(self) -> KinesisMapping:
+        """List the shards and take iterators at the starting position (LATEST: from now)."""
+        kind = self.spec.starting_position.upper()
+        if kind not in ("LATEST", "TRIM_HORIZON"):
+            raise ValueError(f"starting position {kind} is not supported")
+        shards: list[dict[str, Any]] = []
+        kwargs: dict[str, Any] = {"StreamName": self.spec.stream_name}
+        while True:
+            page = self._kinesis.list_shards(**kwargs)
+            shards.extend(page["Shards"])  # type: ignore[arg-type]
+            token = page.get("NextToken")
+            if not token:
+                break
+            kwargs = {"NextToken": token}
+        for sh in shards:
+            it = self._kinesis.get_shard_iterator(
+                StreamName=self.spec.stream_name,
+                ShardId=sh["ShardId"],
+                ShardIteratorType=kind,  # type: ignore[arg-type]
+            )["ShardIterator"]
+            self._shards.append(_Shard(sh["ShardId"], it))
+        return self
+
+    def _fetch(self, shard: _Shard) -> int:
+        if shard.iterator is None:  # closed shard, fully read
+            return 0
+        resp = self._kinesis.get_records(ShardIterator=shard.iterator, Limit=10000)
+        shard.iterator = resp.get("NextShardIterator")
+        now = self._clock()
+        for r in resp["Records"]:
+            ts = r["ApproximateArrivalTimestamp"]
+            shard.buffer.append(
+                StreamRecord(r["SequenceNumber"], r["PartitionKey"], bytes(r["Data"]), ts.timestamp())
+            )
+        if resp["Records"] and shard.first_seen is None:
+            shard.first_seen = now
+        return len(resp["Records"])
+
+    def _ready(self, shard: _Shard, flush: bool) -> bool:
+        if not shard.buffer:
+            return False
+        if flush or len(shard.buffer) >= self.spec.batch_size:
+            return True
+        waited = self._clock() - (shard.first_seen or self._clock())
+        return waited >= self.spec.max_batching_window_s
+
+    def _process(self, shard: _Shard, flush: bool) -> int:
+        batches = 0
+        while self._ready(shard, flush) and not self._stop.is_set():
+            n = min(self.spec.batch_size, len(shard.buffer))
+            batch = [shard.buffer.popleft() for _ in range(n)]
+            shard.first_seen = self._clock() if shard.buffer else None
+            self._dispose(shard.shard_id, batch)
+            batches += 1
+        return batches
+
+    # Events ----------------------------------------------------------------------------------
+    def event(self, shard_id: str, records: list[StreamRecord]) -> dict[str, Any]:
+        """Lambda's Kinesis event for a batch."""
+        return {
+            "Records": [
+                {
+                    "kinesis": {
+                        "kinesisSchemaVersion": "1.0",
+                        "partitionKey": r.partition_key,
+                        "sequenceNumber": r.sequence_number,
+                        "data": base64.b64encode(r.data).decode(),
+                        "approximateArrivalTimestamp": r.arrival,
+                    },
+                    "eventSource": "aws:kinesis",
+                    "eventVersion": "1.0",
+                    "eventID": f"{shard_id}:{r.sequence_number}",
+                    "eventName": "aws:kinesis:record",
+                    "invokeIdentityArn": self._role_arn,
+                    "awsRegion": self._region,
+                    "eventSourceARN": self.spec.stream_arn,
+                }
+                for r in records
+            ]
+        }
+
+    def _failed_from(self, res: InvokeResult, batch: list[StreamRecord]) -> int | None:
+        """Index of the checkpoint in ``batch`` (None: the whole batch succeeded).
+
+        Only called for a response without function error and ReportBatchItemFailures on.
+        """
+        try:
+            doc = json.loads(res.payload)
+        except ValueError:
+            return None
+        if not isinstance(doc, dict):
+            return None
+        failures = doc.get("batchItemFailures")
+        if not failures:
+            return None  # null, absent or empty: success
+        index = {r.sequence_number: i for i, r in enumerate(batch)}
+        found: list[int] = []
+        for f in failures if isinstance(failures, list) else [failures]:
+            ident = f.get("itemIdentifier") if isinstance(f, dict) else None
+            if not isinstance(ident, str) or ident not in index:
+                return 0  # invalid identifier: Lambda treats it as a complete failure
+            found.append(index[ident])
+        return min(found)
+
+    def _dispose(self, shard_id: str, records: list[StreamRecord]) -> None:
+        """Invoke until every record of the batch succeeded or was sent to the destination."""
+        # (sub-batch, failed attempts so far, invocations that included it, last result)
+        work: deque[tuple[list[StreamRecord], int, int, InvokeResult | None]] = deque(
+            [(records, 0, 0, None)]
+        )
+        while work and not self._stop.is_set():
+            batch, retries, invokes, last = work.popleft()
+            max_age = self.spec.max_record_age_s
+            if max_age >= 0:
+                now = self._clock()
+                expired = [r for r in batch if now - r.arrival > max_age]
+                if expired:
+                    self._to_destination(shard_id, expired, "RecordAgeExceeded", invokes, last)
+                    batch = [r for r in batch if now - r.arrival <= max_age]
+                    if not batch:
+                        continue
+            res = self._invoke(json.dumps(self.event(shard_id, batch)).encode())
+            invokes += 1
+            with self._stats_lock:
+                self.stats.invocations += 1
+            if res.function_error is None:
+                cut = (
+                    self._failed_from(res, batch)
+                    if self.spec.report_batch_item_failures
+                    else None
+                )
+                if cut is None:
+                    with self._stats_lock:
+                        self.stats.records_ok += len(batch)
+                    continue
+                with self._stats_lock:
+                    self.stats.records_ok += cut
+                batch = batch[cut:]  # checkpoint: redeliver from the lowest failed record
+            elif self.spec.bisect_on_error and len(batch) > 1:
+                half = len(batch) // 2
+                work.appendleft((batch[half:], retries, invokes, res))
+                work.appendleft((batch[:half], retries, invokes, res))
+                with self._stats_lock:
+                    self.stats.bisections += 1
+                continue
+            retries += 1
+            limit = self.spec.max_retry_attempts
+            if limit >= 0 and retries > limit:
+                self._to_destination(shard_id, batch, "RetryAttemptsExhausted", invokes, res)
+                continue
+            with self._stats_lock:
+                self.stats.retries += 1
+            work.appendleft((batch, retries, invokes, res))
+            if self._backoff > 0:
+                self._stop.wait(self._backoff)
+
+    def _to_destination(
+        self,
+        shard_id: str,
+        records: list[StreamRecord],
+        condition: str,
+        invokes: int,
+        last: InvokeResult | None,
+    ) -> None:
+        with self._stats_lock:
+            self.stats.records_discarded[condition] += len(records)
+        dest = self.spec.on_failure_queue_url
+        if not dest or self._sqs is None:
+            return
+        doc: dict[str, Any] = {
+            "requestContext": {
+                "requestId": last.request_id if last and last.request_id else str(uuid.uuid4()),
+                "functionArn": self._function_arn,
+                "condition": condition,
+                "approximateInvokeCount": invokes,
+            },
+            "version": "1.0",
+            "timestamp": iso_now(self._clock()),
+            "KinesisBatchInfo": {
+                "shardId": shard_id,
+                "startSequenceNumber": records[0].sequence_number,
+                "endSequenceNumber": records[-1].sequence_number,
+                "approximateArrivalOfFirstRecord": iso_now(records[0].arrival),
+                "approximateArrivalOfLastRecord": iso_now(records[-1].arrival),
+                "batchSize": len(records),
+                "streamArn": self.spec.stream_arn,
+            },
+        }
+        if last is not None:
+            doc["responseContext"] = {
+                "statusCode": 200,
+                "executedVersion": "$LATEST",
+                "functionError": last.function_error or "",
+            }
+        self._sqs.send_message(QueueUrl=dest, MessageBody=json.dumps(doc))
+        with self._stats_lock:
+            self.stats.destination_messages += 1
+
+    # Drivers ---------------------------------------------------------------------------------
+    def pump(self) -> int:
+        """Read and process everything available now, in this thread; batches invoked."""
+        batches = 0
+        for shard in self._shards:
+            while self._fetch(shard):
+                pass
+            batches += self._process(shard, flush=True)
+        return batches
+
+    def start(self) -> KinesisMapping:
+        for shard in self._shards:
+            t = threading.Thread(
+                target=self._poll_loop,
+                args=(shard,),
+                name=f"esm-{self.spec.stream_name}-{shard.shard_id}",
+                daemon=True,
+            )
+            t.start()
+            self._threads.append(t)
+        return self
+
+    def _poll_loop(self, shard: _Shard) -> None:
+        waiter = self._waiter_factory(self.spec.stream_name) if self._waiter_factory else None
+        marker = waiter.wait(-1, 0.0) if waiter else 0
+        try:
+            while not self._stop.is_set():
+                try:
+                    got = self._fetch(shard)
+                    self._process(shard, flush=False)
+                except Exception as exc:  # endpoint gone or transient: back off, keep polling
+                    if self._stop.is_set():
+                        break
+                    print(f"esm {self.spec.stream_name}: {exc!r}", flush=True)
+                    self._stop.wait(self._idle)
+                    continue
+                if got:
+                    continue  # more may be waiting: re-poll at once
+                if shard.buffer:  # inside a batching window
+                    self._stop.wait(min(0.005, self.spec.max_batching_window_s))
+                elif waiter is not None:
+                    marker = waiter.wait(marker, self._idle)
+                else:
+                    self._stop.wait(self._idle)
+        finally:
+            if waiter is not None:
+                waiter.close()
+
+    def stop(self) -> None:
+        self._stop.set()
+        for t in self._threads:
+            t.join()
+        self._threads.clear()
+

@@ -1,0 +1,1 @@
+"""Test-only Lambda handlers and resource specs for the local runtime / ESM tests."""
