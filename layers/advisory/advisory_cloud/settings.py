@@ -11,7 +11,7 @@ from collections.abc import Mapping
 from typing import Annotated
 
 from advisory.messages import AdvisoryParams
-from pydantic import BaseModel, ConfigDict, Field
+from pydantic import BaseModel, ConfigDict, Field, ValidationError
 
 _Name = Annotated[str, Field(min_length=1, max_length=255)]
 
@@ -48,7 +48,11 @@ class Settings(BaseModel):
     def from_env(cls, env: Mapping[str, str]) -> Settings:
         """Validate the environment (raises pydantic.ValidationError naming the variable)."""
         settings = cls.model_validate(dict(env))
-        settings.advisory_params()  # bounds of the core model are checked at cold start too
+        try:  # the core model's bounds are checked at cold start too, named by variable
+            settings.advisory_params()
+        except ValidationError as err:
+            bad = sorted({_param_env(str(e["loc"][0])) for e in err.errors() if e["loc"]})
+            raise ValueError(f"invalid environment {', '.join(bad)}: {err}") from err
         return settings
 
     def advisory_params(self) -> AdvisoryParams:
@@ -66,3 +70,10 @@ class Settings(BaseModel):
             discharge_headway_s=self.discharge_headway_s,
             max_green_windows=self.max_green_windows,
         )
+
+
+def _param_env(param: str) -> str:
+    """Environment variable of an AdvisoryParams field."""
+    field = "leader_min_offset_mps" if param == "leader_min_offset" else param
+    info = Settings.model_fields.get(field)
+    return info.alias if info is not None and info.alias else param

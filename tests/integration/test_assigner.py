@@ -1,0 +1,174 @@
+"""PlatoonAssigner handler on moto: events/ files, generated batches, partial batch failures."""
+
+from __future__ import annotations
+
+from typing import Any
+
+import pytest
+from advisory.messages import AdvisoryParams, Role, SPaT
+from advisory.planner import IntersectionPlan, plan_intersection
+from advisory.tiles import tiles_for_map
+from advisory_cloud.models import get_float, get_int
+from conftest import ASSIGNER, Cloud, fx, metric_total, read_event
+
+
+def expected_plan(spat: SPaT, params: AdvisoryParams | None = None) -> IntersectionPlan:
+    return plan_intersection(spat, fx.j1_map(), fx.j1_bsms(fx.T0), params or AdvisoryParams())
+
+
+def run(cloud: Cloud, event: dict[str, Any], deps: Any | None = None) -> dict[str, Any]:
+    result: dict[str, Any] = ASSIGNER.handle(event, None, deps or cloud.assigner_deps())
+    return result
+
+
+def failures(result: dict[str, Any]) -> list[str]:
+    return [f["itemIdentifier"] for f in result["batchItemFailures"]]
+
+
+def assert_tick_recorded(cloud: Cloud, plan: IntersectionPlan) -> dict[str, Any]:
+    row = cloud.history(plan.signal_id, plan.tick)
+    assert row is not None
+    assert get_int(row, "platoons") == len(plan.platoons)
+    assert get_int(row, "optimizers_expected") == len(plan.tasks)
+    distances = {k: float(v["N"]) for k, v in row["distances"]["M"].items()}
+    assert distances == pytest.approx(plan.distances())
+    assert get_float(row, "spat_timestamp") == plan.tick / 1000.0
+    assert get_float(row, "assigner_done_at") >= get_float(row, "leaders_written_at")
+    assert get_int(row, "ttl") > get_float(row, "assigner_done_at")
+    return row
+
+
+def test_events_file_writes_leaders_invokes_optimizers_and_history(cloud: Cloud) -> None:
+    cloud.put_bsms(fx.j1_bsms(fx.T0))
+    event = read_event("assigner_kinesis.json")
+    result = run(cloud, event)
+    assert failures(result) == []
+
+    first, second = expected_plan(fx.j1_spat(fx.T0)), expected_plan(fx.j1_spat(fx.T0 + 1.0, 9.0))
+    assert len(first.tasks) == 3 and len(second.tasks) == 3  # the fixture's platoons
+    # The later tick's leader advisories are the stored ones.
+    stored = cloud.advisories()
+    assert {vid for vid, a in stored.items() if a["advisory"].role is Role.LEADER} == {
+        a.vehicle_id for a in second.leader_advisories
+    }
+    for adv in second.leader_advisories:
+        assert stored[adv.vehicle_id]["advisory"] == adv
+        assert get_int(stored[adv.vehicle_id]["item"], "ttl") > fx.T0
+    # One Event invoke per platoon with followers and tick, payload = the core's task.
+    assert all(c.invocation_type == "Event" for c in cloud.invokes.calls)
+    assert {c.function_name for c in cloud.invokes.calls} == {cloud.stack.names.optimizer_function}
+    assert sorted(cloud.invokes.tasks(), key=lambda t: (t.tick, t.platoon_id)) == sorted(
+        first.tasks + second.tasks, key=lambda t: (t.tick, t.platoon_id)
+    )
+    assert_tick_recorded(cloud, first)
+    assert_tick_recorded(cloud, second)
+    assert metric_total("Platoons") == len(first.platoons) + len(second.platoons)
+    assert metric_total("RejectedBSMs") == 4  # stale + past stop line, twice
+
+
+def test_malformed_event_file_rejects_poison_records_without_batch_failures(cloud: Cloud) -> None:
+    cloud.put_bsms(fx.j1_bsms(fx.T0))
+    event = read_event("assigner_kinesis_malformed.json")
+    assert len(event["Records"]) == len(fx.MALFORMED_CASES)
+    result = run(cloud, event)
+
+    assert failures(result) == []  # a poison record must not block the shard
+    outcomes = [case for _, case in fx.MALFORMED_CASES]
+    assert metric_total("RejectedRecords") == outcomes.count("rejected")
+    assert metric_total("DuplicateRecords") == outcomes.count("duplicate")
+    ticks = {t.tick for t in cloud.invokes.tasks()}
+    assert ticks == {fx.j1_spat(fx.T0).tick, fx.j1_spat(fx.T0 + 1.0, 9.0).tick}
+    assert len(cloud.invokes.calls) == 6  # the duplicate was not re-planned
+    assert cloud.history("J9", fx.j1_spat(fx.T0).tick) is None
+
+
+def test_throttled_record_is_the_only_failure_and_is_recovered_on_retry(cloud: Cloud) -> None:
+    cloud.put_bsms(fx.j1_bsms(fx.T0))
+    spats = [fx.j1_spat(fx.T0 + i, 10.0 - i) for i in range(3)]
+    bad = fx.j1_spat(fx.T0).model_copy(update={"signal_id": "J1"})
+    event = fx.kinesis_event(
+        [
+            fx.spat_record(spats[0], 0),
+            fx.kinesis_record("{]", 1),  # malformed: success, not a failure
+            fx.spat_record(spats[1], 2),  # its optimizer invoke is throttled
+            fx.spat_record(bad, 3),  # duplicate of record 0
+            fx.spat_record(spats[2], 4),
+        ]
+    )
+    throttled = spats[1].tick
+    cloud.invokes.fail = lambda task: "TooManyRequestsException" if task.tick == throttled else None
+    result = run(cloud, event)
+
+    assert failures(result) == [fx.sequence_number(2)]
+    assert cloud.history("J1", spats[0].tick) is not None
+    assert cloud.history("J1", spats[2].tick) is not None
+    row = cloud.history("J1", throttled)
+    assert row is None or "assigner_done_at" not in row
+
+    # The mapping retries from the failed record: done ticks are skipped, the failed one lands.
+    cloud.invokes.fail = None
+    before = len(cloud.invokes.calls)
+    retry = run(cloud, fx.kinesis_event(event["Records"][2:]))
+    assert failures(retry) == []
+    assert_tick_recorded(cloud, expected_plan(spats[1]))
+    assert {t.tick for t in cloud.invokes.tasks()[before:]} == {throttled}
+
+
+def test_older_tick_never_overwrites_newer_advisory(cloud: Cloud) -> None:
+    cloud.put_bsms(fx.j1_bsms(fx.T0))
+    newer, older = fx.j1_spat(fx.T0 + 1.0, 9.0), fx.j1_spat(fx.T0)
+    assert failures(run(cloud, fx.kinesis_event([fx.spat_record(newer, 1)]))) == []
+    assert failures(run(cloud, fx.kinesis_event([fx.spat_record(older, 0)]))) == []
+
+    stored = cloud.advisories()
+    leaders = expected_plan(newer).leader_advisories
+    assert all(stored[a.vehicle_id]["advisory"].tick == newer.tick for a in leaders)
+    assert metric_total("StaleAdvisoriesDropped") == len(expected_plan(older).leader_advisories)
+
+
+def test_spat_not_fitting_map_and_corrupt_items_are_rejected_not_failed(cloud: Cloud) -> None:
+    cloud.put_bsms(fx.j1_bsms(fx.T0))
+    # An invalid stored trajectory item (no speed) in one of J1's tiles is skipped and counted.
+    tile = tiles_for_map(fx.j1_map(), cloud.stack.names.tile_size_m)[0]
+    cloud.ddb.put_item(
+        TableName=cloud.stack.names.trajectory_table,
+        Item={"tile": {"S": tile}, "vehicle_id": {"S": "broken"}, "ts": {"N": str(fx.T0)}},
+    )
+    main_only = SPaT.model_validate(
+        {
+            "signal_id": "J1",
+            "timestamp": fx.T0 + 2.0,
+            "movements": {"main": fx.j1_spat(fx.T0).movements["main"].model_dump()},
+            "plan": [
+                {"green_groups": ["main"], "green_s": 50.0, "yellow_s": 4.0, "all_red_s": 2.0}
+            ],
+        }
+    )
+    event = fx.kinesis_event([fx.spat_record(main_only, 0), fx.spat_record(fx.j1_spat(fx.T0), 1)])
+    result = run(cloud, event)
+    assert failures(result) == []
+    assert metric_total("RejectedRecords") == 1  # the SPaT lacks the MAP's "side" group
+    assert cloud.history("J1", main_only.tick) is None
+    assert metric_total("RejectedBSMs") == 2 + 1  # stale + past stop line + the broken item
+
+
+def test_speed_limit_parameter_caps_the_map_approaches(cloud: Cloud) -> None:
+    cloud.put_bsms(fx.j1_bsms(fx.T0))
+    deps = cloud.assigner_deps(SPEED_LIMIT_MPS="12.0")
+    assert (
+        failures(run(cloud, fx.kinesis_event([fx.spat_record(fx.j1_spat(fx.T0), 0)]), deps)) == []
+    )
+    stored = cloud.advisories()
+    assert stored and all(a["advisory"].speed <= 12.0 + 1e-9 for a in stored.values())
+    assert all(t.speed_limit == 12.0 for t in cloud.invokes.tasks())
+
+
+def test_bad_environment_fails_the_cold_start(cloud: Cloud) -> None:
+    env = cloud.assigner_env
+    del env["OPTIMIZER_FUNCTION"]
+    with pytest.raises(ValueError, match="OPTIMIZER_FUNCTION"):
+        ASSIGNER.Deps.from_env(env, dynamodb=cloud.ddb, lambda_=cloud.lam)
+    with pytest.raises(ValueError, match="A_BRK"):
+        ASSIGNER.Deps.from_env(
+            cloud.assigner_env | {"A_BRK": "4.5"}, dynamodb=cloud.ddb, lambda_=cloud.lam
+        )
