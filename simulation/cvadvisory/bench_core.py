@@ -1,0 +1,210 @@
+"""Benchmark of the pure advisory core (``cvadvisory bench core``).
+
+Prints the compute time of one signal tick (map matching + platoons + leaders + every follower
+QP) for 50, 200 and 500 CVs on one synthetic 4-approach intersection, and the follower solve
+time per platoon size. Targets: <= 5 ms for 50 CVs and <= 50 ms for 500 CVs on one core.
+"""
+
+from __future__ import annotations
+
+import argparse
+import math
+import statistics
+import time
+from collections.abc import Sequence
+
+import numpy as np
+
+from advisory.follower import (
+    build_follower_qp,
+    build_soft_qp,
+    gap_constraint_feasible_eq33,
+    optimize_platoon,
+    solve_qp_cvxopt,
+)
+from advisory.messages import (
+    BSM,
+    SPaT,
+    AdvisoryParams,
+    Approach,
+    IntersectionMap,
+    Lane,
+    MovementState,
+    PlanPhase,
+    PlatoonTask,
+    SignalState,
+    VehicleState,
+)
+from advisory.planner import plan_intersection, prepare_map
+
+S_MAX = 15.646  # 35 mph
+LANE_LEN = 1000.0
+_DIRS = (("W", "main", (1.0, 0.0)), ("E", "main", (-1.0, 0.0)), ("S", "side", (0.0, 1.0)))
+_DIRS += (("N", "side", (0.0, -1.0)),)
+
+
+def synthetic_map() -> IntersectionMap:
+    """Four approaches, two lanes each, straight 1 km centre lines ending 10 m from the centre."""
+    approaches = []
+    for aid, group, (ux, uy) in _DIRS:
+        lanes = []
+        for k, off in enumerate((1.6, 4.8)):
+            end = (-10.0 * ux + off * uy, -10.0 * uy - off * ux)
+            start = (end[0] - LANE_LEN * ux, end[1] - LANE_LEN * uy)
+            lanes.append(Lane(lane_id=f"{aid}_{k}", signal_group=group, polyline=(start, end)))
+        approaches.append(Approach(approach_id=aid, speed_limit=S_MAX, lanes=tuple(lanes)))
+    return IntersectionMap(signal_id="B1", approaches=tuple(approaches))
+
+
+def synthetic_spat(now: float, rng: np.random.Generator) -> SPaT:
+    plan = (
+        PlanPhase(green_groups=("main",), green_s=50.0, yellow_s=4.0, all_red_s=2.0),
+        PlanPhase(green_groups=("side",), green_s=28.0, yellow_s=4.0, all_red_s=2.0),
+    )
+    rem = float(rng.uniform(1.0, 50.0))
+
+    def mv(state: SignalState, t: float) -> MovementState:
+        return MovementState(state=state, min_end=now + t, max_end=now + t, likely_end=now + t)
+
+    return SPaT(
+        signal_id="B1",
+        timestamp=now,
+        movements={
+            "main": mv(SignalState.GREEN, rem),
+            "side": mv(SignalState.RED, rem + 6.0),
+        },
+        plan=plan,
+    )
+
+
+def synthetic_bsms(imap: IntersectionMap, n: int, now: float, rng: np.random.Generator) -> list[BSM]:
+    """n CVs spread over the 8 lanes; a slow queue near the line, free flow upstream."""
+    lanes = [(a, ln) for a in imap.approaches for ln in a.lanes]
+    out: list[BSM] = []
+    per_lane = [n // len(lanes) + (1 if i < n % len(lanes) else 0) for i in range(len(lanes))]
+    for (_, lane), count in zip(lanes, per_lane, strict=True):
+        (x0, y0), (x1, y1) = lane.polyline
+        ux, uy = (x1 - x0) / LANE_LEN, (y1 - y0) / LANE_LEN
+        heading = math.degrees(math.atan2(ux, uy)) % 360.0
+        d = float(rng.uniform(1.0, 5.0))
+        for j in range(count):
+            speed = float(np.clip(d / 15.0 + rng.normal(0.0, 1.0), 0.0, S_MAX))
+            out.append(
+                BSM(
+                    vehicle_id=f"{lane.lane_id}.{j}",
+                    timestamp=now - float(rng.uniform(0.0, 0.9)),
+                    x=x1 - d * ux + float(rng.normal(0.0, 0.3)) * uy,
+                    y=y1 - d * uy - float(rng.normal(0.0, 0.3)) * ux,
+                    speed=speed,
+                    heading_deg=(heading + float(rng.normal(0.0, 3.0))) % 360.0,
+                    accel=0.0,
+                    length=5.0,
+                )
+            )
+            d += 5.0 + 2.0 + speed * float(rng.uniform(0.8, 2.5))
+            if d >= LANE_LEN - 1.0:
+                break
+    return out
+
+
+def one_tick(spat: SPaT, imap: IntersectionMap, bsms: Sequence[BSM], params: AdvisoryParams) -> int:
+    plan = plan_intersection(spat, imap, bsms, params)
+    n = len(plan.leader_advisories)
+    for task in plan.tasks:
+        n += len(optimize_platoon(task))
+    return n
+
+
+def _stats(samples: list[float]) -> tuple[float, float]:
+    ordered = sorted(samples)
+    p95 = ordered[min(len(ordered) - 1, math.ceil(0.95 * len(ordered)) - 1)]
+    return statistics.median(ordered), p95
+
+
+def bench_ticks(sizes: Sequence[int], repeats: int, seed: int) -> None:
+    imap = synthetic_map()
+    prepare_map(imap)  # the assigner caches the prepared MAP across ticks
+    params = AdvisoryParams()
+    print(f"{'CVs':>5} {'advised':>8} {'platoons':>8} {'median ms':>10} {'p95 ms':>8}")
+    for n in sizes:
+        rng = np.random.default_rng(seed + n)
+        scenes = []
+        for r in range(repeats):
+            now = 1000.0 + r
+            scenes.append((synthetic_spat(now, rng), synthetic_bsms(imap, n, now, rng)))
+        one_tick(scenes[0][0], imap, scenes[0][1], params)  # warm-up
+        times: list[float] = []
+        advised = platoons = 0
+        for spat, bsms in scenes:
+            t0 = time.perf_counter()
+            advised = one_tick(spat, imap, bsms, params)
+            times.append((time.perf_counter() - t0) * 1e3)
+            platoons = len(plan_intersection(spat, imap, bsms, params).platoons)
+        med, p95 = _stats(times)
+        print(f"{n:>5} {advised:>8} {platoons:>8} {med:>10.2f} {p95:>8.2f}")
+
+
+def random_task(n_followers: int, rng: np.random.Generator) -> PlatoonTask:
+    d = float(rng.uniform(0.0, 50.0))
+    speeds = rng.uniform(0.0, S_MAX, n_followers + 1)
+    states = []
+    for i in range(n_followers + 1):
+        states.append(VehicleState(vehicle_id=f"v{i}", distance=d, speed=float(speeds[i])))
+        d += 5.0 + float(rng.uniform(1.0, 40.0))
+    lead_adv = float(np.clip(speeds[0] + rng.uniform(-4.5, 2.6), 0.0, S_MAX))
+    return PlatoonTask(
+        signal_id="B1",
+        tick=1,
+        platoon_id="B1:p",
+        lane_id="W_0",
+        window=1,
+        issued_at=1.0,
+        valid_until=4.0,
+        speed_limit=S_MAX,
+        leader=states[0],
+        leader_advisory=lead_adv,
+        followers=tuple(states[1:]),
+    )
+
+
+def bench_qp(max_followers: int, repeats: int, seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    print(f"{'followers':>9} {'optimize median ms':>19} {'p95':>6} {'cvxopt median ms':>17} {'p95':>6}")
+    for n in range(1, max_followers + 1):
+        tasks = [random_task(n, rng) for _ in range(repeats)]
+        full: list[float] = []
+        raw: list[float] = []
+        for task in tasks:
+            t0 = time.perf_counter()
+            optimize_platoon(task)
+            full.append((time.perf_counter() - t0) * 1e3)
+            qp = build_follower_qp(task)
+            mats = (
+                (qp.P, qp.q, qp.G, qp.h)
+                if gap_constraint_feasible_eq33(qp)
+                else build_soft_qp(qp, task.params.soft_gap_penalty)
+            )
+            t0 = time.perf_counter()
+            solve_qp_cvxopt(*mats)
+            raw.append((time.perf_counter() - t0) * 1e3)
+        fm, fp = _stats(full)
+        rm, rp = _stats(raw)
+        print(f"{n:>9} {fm:>19.3f} {fp:>6.3f} {rm:>17.3f} {rp:>6.3f}")
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="cvadvisory bench core", description=__doc__)
+    ap.add_argument("--sizes", type=int, nargs="+", default=[50, 200, 500], help="CVs per tick")
+    ap.add_argument("--repeats", type=int, default=30, help="ticks per size")
+    ap.add_argument("--qp-max", type=int, default=20, help="largest follower count to time")
+    ap.add_argument("--qp-repeats", type=int, default=50, help="random platoons per size")
+    ap.add_argument("--seed", type=int, default=7)
+    args = ap.parse_args(argv)
+    bench_ticks(args.sizes, args.repeats, args.seed)
+    print()
+    bench_qp(args.qp_max, args.qp_repeats, args.seed)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
