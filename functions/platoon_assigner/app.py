@@ -102,7 +102,7 @@ class Deps:
                 ddb, settings.intersection_table, speed_limit_cap=settings.speed_limit_mps
             ),
             trajectories=TrajectoryRepository(ddb, settings.trajectory_table, pool),
-            advisories=AdvisoryRepository(ddb, settings.advisory_table, pool),
+            advisories=AdvisoryRepository(ddb, settings.advisory_table),
             history=HistoryRepository(ddb, settings.history_table),
             invoker=OptimizerInvoker(lam, settings.optimizer_function, pool),
         )

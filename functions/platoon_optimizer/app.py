@@ -17,7 +17,6 @@ from __future__ import annotations
 import os
 import time
 from collections.abc import Callable, Mapping
-from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 from typing import Any
 
@@ -42,10 +41,9 @@ class Deps:
     def from_env(cls, env: Mapping[str, str], dynamodb: Any | None = None) -> Deps:
         settings = Settings.from_env(env)
         ddb = dynamodb if dynamodb is not None else dynamodb_client()
-        pool = ThreadPoolExecutor(max_workers=4, thread_name_prefix="optimizer")
         return cls(
             settings=settings,
-            advisories=AdvisoryRepository(ddb, settings.advisory_table, pool),
+            advisories=AdvisoryRepository(ddb, settings.advisory_table),
             history=HistoryRepository(ddb, settings.history_table),
         )
 

@@ -12,14 +12,14 @@ from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from pathlib import Path
 from types import ModuleType
-from typing import Any
+from typing import Any, cast
 
 import boto3
 import pytest
 from advisory.messages import PlatoonTask
 from advisory_cloud.observability import metrics
 from advisory_cloud.repositories import IntersectionRepository, put_trajectories
-from botocore.awsrequest import AWSResponse
+from botocore.awsrequest import AWSResponse, HTTPHeaders
 from cvadvisory.cloud.template import DeployedStack, load_template, materialize
 from moto import mock_aws
 
@@ -27,6 +27,18 @@ ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "fixtures"))
 
 import cv_fixtures as fx  # noqa: E402
+
+__all__ = [
+    "ASSIGNER",
+    "OPTIMIZER",
+    "REGION",
+    "ROOT",
+    "STACK",
+    "Cloud",
+    "fx",
+    "metric_total",
+    "read_event",
+]
 
 REGION = "us-east-1"
 STACK = "cvadvisory"
@@ -77,11 +89,11 @@ class InvokeCapture:
         )
         error = self.fail(call.task) if self.fail is not None else None
         if error is not None:
-            http = AWSResponse("https://lambda", 429, {}, None)
+            http = AWSResponse("https://lambda", 429, HTTPHeaders(), None)
             return http, {"Error": {"Code": error, "Message": "Rate exceeded"}}
         with self._lock:
             self.calls.append(call)
-        return AWSResponse("https://lambda", 202, {}, None), {"StatusCode": 202}
+        return AWSResponse("https://lambda", 202, HTTPHeaders(), None), {"StatusCode": 202}
 
     def tasks(self) -> list[PlatoonTask]:
         return [c.task for c in self.calls]
@@ -128,7 +140,7 @@ class Cloud:
         return out
 
     def history(self, signal_id: str, tick: int) -> dict[str, Any] | None:
-        item = self.ddb.get_item(
+        item: dict[str, Any] | None = self.ddb.get_item(
             TableName=self.stack.names.history_table,
             Key={"signal_id": {"S": signal_id}, "tick": {"N": str(tick)}},
             ConsistentRead=True,
@@ -156,7 +168,8 @@ def cloud(monkeypatch: pytest.MonkeyPatch) -> Iterator[Cloud]:
         handler_ddb.meta.events.register("before-call.dynamodb.Scan", _no_scan)
         lam = session.client("lambda")
         capture = InvokeCapture()
-        lam.meta.events.register("before-call.lambda.Invoke", capture)
+        # A before-call handler that returns (http, parsed) short-circuits the HTTP request.
+        lam.meta.events.register("before-call.lambda.Invoke", cast(Any, capture))
         IntersectionRepository(ddb, stack.names.intersection_table).put(
             fx.j1_map(), fx.j1_plan(), updated_at=fx.T0
         )

@@ -239,7 +239,6 @@ class AdvisoryRepository:
         self,
         client: DynamoDBClient,
         table: str,
-        executor: ThreadPoolExecutor,
         *,
         max_attempts: int = 5,
         base_delay_s: float = 0.02,
@@ -248,7 +247,6 @@ class AdvisoryRepository:
     ) -> None:
         self._client = client
         self._table = table
-        self._executor = executor
         self._max_attempts = max_attempts
         self._base = base_delay_s
         self._cap = max_delay_s
@@ -303,7 +301,7 @@ class AdvisoryRepository:
         return AdvisoryWrite(0, stale, calls)
 
     def write(self, advisories: Sequence[Advisory], written_at: float, ttl: int) -> AdvisoryWrite:
-        """Write the advisories in transactions of <= 100 (chunks in parallel)."""
+        """Write the advisories in transactions of <= 100 items."""
         newest: dict[str, Advisory] = {}
         for adv in advisories:  # one operation per item and transaction: keep the newest tick
             cur = newest.get(adv.vehicle_id)
@@ -313,10 +311,10 @@ class AdvisoryRepository:
         chunks = [
             items[i : i + TRANSACT_MAX_ITEMS] for i in range(0, len(items), TRANSACT_MAX_ITEMS)
         ]
-        if len(chunks) <= 1:
-            results = [self._write_chunk(c) for c in chunks]
-        else:
-            results = list(self._executor.map(self._write_chunk, chunks))
+        # Sequential on purpose: > 100 advisories per tick is rare (50 CVs per module), and
+        # moto's TransactWriteItems deep-copies the table unlocked, so concurrent transactions
+        # on one table crash it ("dictionary changed size during iteration").
+        results = [self._write_chunk(c) for c in chunks]
         return AdvisoryWrite(
             written=sum(r.written for r in results),
             stale_dropped=sum(r.stale_dropped for r in results),

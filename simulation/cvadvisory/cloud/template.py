@@ -145,12 +145,23 @@ class DeployedStack:
     account_id: str
     parameters: Mapping[str, str]
     outputs: Mapping[str, str]
-    names: ResourceNames
     functions: Mapping[str, FunctionSpec]
     physical_ids: Mapping[str, str] = field(default_factory=dict)  # logical id -> Ref value
 
+    @property
+    def names(self) -> ResourceNames:
+        """The contract outputs as ResourceNames (TemplateError if the template lacks them)."""
+        return resource_names(self.outputs)
+
 
 # --- intrinsic resolution -------------------------------------------------------------------------
+
+# Stack outputs the driver reads (docs/ARCHITECTURE.md): their names are a contract.
+CONTRACT_OUTPUTS = (
+    "TrajectoryTableName", "AdvisoryTableName", "SignalHistoryTableName", "IntersectionTableName",
+    "PlatoonAssignerName", "PlatoonOptimizerName", "SpatFailureQueueUrl",
+    "OptimizerFailureQueueUrl", "TileSizeM", "SignalStreams",
+)  # fmt: skip
 
 _NO_VALUE = object()
 _SUB_VAR = re.compile(r"\$\{([^}]+)\}")
@@ -606,7 +617,6 @@ def materialize(
         account_id=account(),
         parameters=dict(r.params),
         outputs=outputs,
-        names=resource_names(outputs),
         functions=functions,
         physical_ids=dict(r.refs),
     )
@@ -693,6 +703,9 @@ def _function_spec(
 
 def resource_names(outputs: Mapping[str, str]) -> ResourceNames:
     """The driver's view of a stack, from its outputs (docs/ARCHITECTURE.md names)."""
+    missing = sorted(set(CONTRACT_OUTPUTS) - set(outputs))
+    if missing:
+        raise TemplateError(f"stack outputs lack {missing}")
     streams: dict[str, str] = {}
     for pair in outputs["SignalStreams"].split(","):
         signal, sep, stream = pair.partition("=")

@@ -1,0 +1,273 @@
+"""Adapters of advisory_cloud on moto and botocore Stubber: item mappings, retries, caching."""
+
+from __future__ import annotations
+
+import math
+from concurrent.futures import ThreadPoolExecutor
+from typing import Any
+
+import boto3
+import pytest
+from advisory.messages import BSM, Advisory, Role, SolverStatus
+from advisory_cloud.invoker import InvokeRejected, OptimizerInvoker
+from advisory_cloud.models import (
+    advisory_to_item,
+    bsm_to_item,
+    cap_speed_limits,
+    item_to_advisory,
+    item_to_bsm,
+    num,
+)
+from advisory_cloud.repositories import (
+    AdvisoryRepository,
+    IntersectionRepository,
+    TrajectoryRepository,
+    TransactionRetriesExhausted,
+    UnprocessedItemsError,
+    batch_write_items,
+)
+from botocore.stub import ANY, Stubber
+from conftest import REGION, Cloud, fx
+
+POOL = ThreadPoolExecutor(max_workers=4)
+
+
+def advisory(vid: str, tick: int, speed: float = 12.0) -> Advisory:
+    return Advisory(
+        vehicle_id=vid,
+        speed=speed,
+        role=Role.FOLLOWER,
+        platoon_id="p",
+        signal_id="J1",
+        tick=tick,
+        issued_at=tick / 1000.0,
+        valid_until=tick / 1000.0 + 3.0,
+        status=SolverStatus.OPTIMAL,
+    )
+
+
+def offline_client(service: str) -> Any:
+    session = boto3.Session(region_name=REGION, aws_access_key_id="x", aws_secret_access_key="y")
+    return session.client(service)  # type: ignore[call-overload]
+
+
+# --- pure mappings -------------------------------------------------------------------------
+
+
+def test_bsm_item_round_trip_and_tile() -> None:
+    bsm = BSM(
+        vehicle_id="v1",
+        timestamp=fx.T0 + 0.123456789,
+        x=-0.1,
+        y=1234.5678901234,
+        speed=13.4,
+        heading_deg=359.9,
+        accel=-1e-300,
+        length=4.5,
+    )
+    item = bsm_to_item(bsm, 500.0, ttl_s=60.0)
+    assert item["tile"] == {"S": "-1:2"} and item["accel"] == {"N": "0"}
+    assert item["ttl"] == {"N": str(math.ceil(bsm.timestamp + 60.0))}
+    assert item_to_bsm(item) == bsm.model_copy(update={"accel": 0.0})
+    assert "E" not in item["ts"]["N"] and "e" not in item["ts"]["N"]
+
+
+def test_advisory_item_round_trip() -> None:
+    adv = advisory("v", 1767225600123, speed=15.646262788165103)
+    item = advisory_to_item(adv, written_at=1.5, ttl=99)
+    assert item["tick"] == {"N": "1767225600123"} and item["ttl"] == {"N": "99"}
+    assert item_to_advisory(item) == adv
+
+
+def test_num_rejects_non_finite_and_bool() -> None:
+    with pytest.raises(ValueError):
+        num(float("nan"))
+    with pytest.raises(TypeError):
+        num(True)
+    assert num(1e-7) == {"N": "0.0000001"}
+
+
+def test_cap_speed_limits_only_lowers() -> None:
+    imap = fx.j1_map()
+    capped = cap_speed_limits(imap, 12.0)
+    assert [a.speed_limit for a in capped.approaches] == [12.0, 12.0, 11.176, 11.176]
+    assert cap_speed_limits(imap, 20.0) is imap and cap_speed_limits(imap, None) is imap
+
+
+# --- batch writes ------------------------------------------------------------------------------
+
+
+def test_batch_write_retries_unprocessed_items_with_backoff() -> None:
+    client = offline_client("dynamodb")
+    items = [{"k": {"S": str(i)}} for i in range(3)] + [{"k": {"S": "0"}, "v": {"N": "1"}}]
+    put = [
+        {"PutRequest": {"Item": it}}
+        for it in ({"k": {"S": "0"}, "v": {"N": "1"}}, items[1], items[2])
+    ]
+    sleeps: list[float] = []
+    with Stubber(client) as stub:
+        stub.add_response(
+            "batch_write_item", {"UnprocessedItems": {"t": put[1:]}}, {"RequestItems": {"t": put}}
+        )
+        stub.add_response(
+            "batch_write_item",
+            {"UnprocessedItems": {"t": put[2:]}},
+            {"RequestItems": {"t": put[1:]}},
+        )
+        stub.add_response(
+            "batch_write_item", {"UnprocessedItems": {}}, {"RequestItems": {"t": put[2:]}}
+        )
+        written = batch_write_items(client, "t", items, key_names=("k",), sleep=sleeps.append)
+        stub.assert_no_pending_responses()
+    assert written == 3  # the duplicate key collapsed to the last item
+    assert len(sleeps) == 2 and all(0.0 <= s <= 1.0 for s in sleeps)
+
+
+def test_batch_write_gives_up_after_bounded_attempts() -> None:
+    client = offline_client("dynamodb")
+    put = [{"PutRequest": {"Item": {"k": {"S": "a"}}}}]
+    with Stubber(client) as stub:
+        for _ in range(3):
+            stub.add_response(
+                "batch_write_item", {"UnprocessedItems": {"t": put}}, {"RequestItems": ANY}
+            )
+        with pytest.raises(UnprocessedItemsError):
+            batch_write_items(
+                client,
+                "t",
+                [{"k": {"S": "a"}}],
+                key_names=("k",),
+                max_attempts=3,
+                sleep=lambda _: None,
+            )
+
+
+def test_put_many_trajectories_in_chunks_and_query_them_back(cloud: Cloud) -> None:
+    bsms = [
+        BSM(
+            vehicle_id=f"v{i}",
+            timestamp=fx.T0,
+            x=10.0 + i,
+            y=-1.6,
+            speed=10.0,
+            heading_deg=90.0,
+            accel=0.0,
+        )
+        for i in range(60)
+    ]
+    cloud.put_bsms(bsms)
+    repo = TrajectoryRepository(cloud.ddb, cloud.stack.names.trajectory_table, POOL)
+    read = repo.nearby(["0:-1", "1:-1", "9:9"])
+    assert sorted(b.vehicle_id for b in read.bsms) == sorted(b.vehicle_id for b in bsms)
+    assert read.queries == 3 and read.invalid_items == 0
+
+
+def test_trajectory_query_follows_pagination() -> None:
+    client = offline_client("dynamodb")
+    item = bsm_to_item(fx.j1_bsms(fx.T0)[0], 500.0, 60.0)
+    with Stubber(client) as stub:
+        stub.add_response(
+            "query",
+            {
+                "Items": [item],
+                "LastEvaluatedKey": {"tile": item["tile"], "vehicle_id": item["vehicle_id"]},
+            },
+        )
+        stub.add_response("query", {"Items": [{"tile": item["tile"], "vehicle_id": {"S": "bad"}}]})
+        read = TrajectoryRepository(client, "t", POOL).nearby(["0:-1"])
+    assert [b.vehicle_id for b in read.bsms] == ["eb0_a"]
+    assert (read.queries, read.invalid_items) == (2, 1)
+
+
+# --- never-older advisory writes -----------------------------------------------------------------
+
+
+def test_conditional_write_drops_only_the_items_a_newer_advisory_blocks(cloud: Cloud) -> None:
+    repo = AdvisoryRepository(cloud.ddb, cloud.stack.names.advisory_table)
+    assert repo.write([advisory("a", 2000)], written_at=1.0, ttl=10).written == 1
+    result = repo.write([advisory("a", 1000), advisory("b", 1000), advisory("c", 1000)], 2.0, 10)
+    assert (result.written, result.stale_dropped, result.transactions) == (2, 1, 2)
+    same_tick = repo.write([advisory("a", 2000, speed=9.0)], 3.0, 10)  # a retry may rewrite
+    assert same_tick.written == 1
+    stored = {k: v["advisory"] for k, v in cloud.advisories().items()}
+    assert stored["a"].tick == 2000 and stored["a"].speed == 9.0 and stored["b"].tick == 1000
+
+
+def test_more_than_100_advisories_go_in_several_transactions(cloud: Cloud) -> None:
+    repo = AdvisoryRepository(cloud.ddb, cloud.stack.names.advisory_table)
+    advs = [advisory(f"v{i}", 1000) for i in range(230)] + [advisory("v0", 900)]
+    result = repo.write(advs, written_at=1.0, ttl=10)
+    assert (result.written, result.transactions) == (230, 3)
+    assert len(cloud.advisories()) == 230 and cloud.advisories()["v0"]["advisory"].tick == 1000
+
+
+def _cancel(stub: Stubber, codes: list[str]) -> None:
+    stub.add_client_error(
+        "transact_write_items",
+        service_error_code="TransactionCanceledException",
+        modeled_fields={"CancellationReasons": [{"Code": c} for c in codes]},
+    )
+
+
+def test_transaction_conflicts_are_retried_with_backoff_then_given_up() -> None:
+    client = offline_client("dynamodb")
+    sleeps: list[float] = []
+    repo = AdvisoryRepository(client, "t", max_attempts=3, sleep=sleeps.append)
+    with Stubber(client) as stub:
+        _cancel(stub, ["TransactionConflict", "ConditionalCheckFailed"])
+        stub.add_response("transact_write_items", {})
+        result = repo.write([advisory("a", 1), advisory("b", 1)], 1.0, 10)
+    assert (result.written, result.stale_dropped, result.transactions) == (1, 1, 2)
+    assert len(sleeps) == 1
+    with Stubber(client) as stub:
+        for _ in range(3):
+            _cancel(stub, ["TransactionConflict"])
+        with pytest.raises(TransactionRetriesExhausted):
+            repo.write([advisory("a", 1)], 1.0, 10)
+
+
+def test_conditional_write_latency_on_moto(cloud: Cloud, benchmark: Any) -> None:
+    """Benchmark (prints figures): one tick's worth of leader advisories, 10 vehicles."""
+    repo = AdvisoryRepository(cloud.ddb, cloud.stack.names.advisory_table)
+    tick = iter(range(1000, 10**6, 1000))
+    result = benchmark.pedantic(
+        lambda: repo.write([advisory(f"v{i}", next(tick)) for i in range(10)], 1.0, 10),
+        rounds=20,
+        iterations=1,
+    )
+    assert result.written == 10
+
+
+# --- intersections and invokes -------------------------------------------------------------------
+
+
+def test_intersection_cache_hits_misses_and_expiry(cloud: Cloud) -> None:
+    calls: list[str] = []
+    cloud.ddb.meta.events.register("before-call.dynamodb.GetItem", lambda **kw: calls.append("get"))
+    clock = [0.0]
+    repo = IntersectionRepository(
+        cloud.ddb,
+        cloud.stack.names.intersection_table,
+        12.0,
+        cache_ttl_s=60.0,
+        monotonic=lambda: clock[0],
+    )
+    first = repo.get("J1")
+    assert first is not None and repo.get("J1") is first and len(calls) == 1
+    assert max(a.speed_limit for a in first.approaches) == 12.0
+    assert repo.get("J9") is None and repo.get("J9") is None and len(calls) == 3  # misses uncached
+    clock[0] = 61.0
+    assert repo.get("J1") == first and len(calls) == 4
+
+
+def test_invoker_raises_on_non_202() -> None:
+    client = offline_client("lambda")
+    task = fx.optimizer_task_event()
+    from advisory.messages import PlatoonTask
+
+    tasks = [PlatoonTask.model_validate(task | {"platoon_id": p}) for p in ("p1", "p2")]
+    with Stubber(client) as stub:
+        stub.add_response("invoke", {"StatusCode": 202})
+        stub.add_response("invoke", {"StatusCode": 200})
+        with pytest.raises(InvokeRejected):
+            OptimizerInvoker(client, "opt", POOL).invoke_all(tasks)
