@@ -15,7 +15,6 @@ from collections.abc import Callable, Mapping, Sequence, Set
 from typing import Any
 
 import traci.constants as tc
-
 from advisory.messages import IntersectionMap
 
 from ..cloud.api import CloudSession, TickTiming

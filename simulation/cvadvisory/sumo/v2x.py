@@ -9,7 +9,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 
-from advisory.messages import BSM, SPaT, MovementState, PlanPhase
+from advisory.messages import BSM, MovementState, PlanPhase, SPaT
 
 from .intersections import ProgramPhase, green_links, link_class, plan_from_phases
 
@@ -67,7 +67,9 @@ class SignalProgram:
             movements[group] = MovementState(
                 state=cls, min_end=min(lo, likely), max_end=max(hi, likely), likely_end=likely
             )
-        return SPaT(signal_id=self.signal_id, timestamp=timestamp, movements=movements, plan=self.plan)
+        return SPaT(
+            signal_id=self.signal_id, timestamp=timestamp, movements=movements, plan=self.plan
+        )
 
 
 def program_from_logic(signal_id: str, phases: Sequence[ProgramPhase]) -> SignalProgram:

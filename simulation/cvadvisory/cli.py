@@ -1,0 +1,217 @@
+"""Console script `cvadvisory` (names are a contract; see docs/STUDY.md).
+
+cvadvisory simulate --controller none|sumo-glosa|cloud --transport inproc|local|aws
+                    [--sumocfg FILE | --density low|medium|high] --seed N --out DIR
+cvadvisory experiment [--sumocfg FILE | --densities low,medium,high] --seeds N
+                    --controllers none,sumo-glosa,cloud --transport ... --jobs J --out DIR
+cvadvisory local up ...      -> cvadvisory.cloud.localcloud.up_main
+cvadvisory bench core ...    -> cvadvisory.bench_core.main
+cvadvisory bench cloud ...   -> cvadvisory.cloud.bench.main
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+import time
+from pathlib import Path
+from typing import cast
+
+from .sumo.driver import CONTROLLERS, Controller, Pacing
+
+TRANSPORTS = ("inproc", "local", "aws")
+DENSITIES = ("low", "medium", "high")
+
+
+def _csv(value: str) -> list[str]:
+    return [v.strip() for v in value.split(",") if v.strip()]
+
+
+def _common(p: argparse.ArgumentParser) -> None:
+    src = p.add_mutually_exclusive_group()
+    src.add_argument("--sumocfg", type=Path, help="any SUMO scenario (group 'custom')")
+    p.add_argument("--transport", choices=TRANSPORTS, default="local")
+    p.add_argument("--stack-name", default="cvadvisory", help="aws: the deployed stack")
+    p.add_argument("--region", default="us-east-1", help="aws: the stack's region")
+    p.add_argument("--template", type=Path, default=None, help="SAM template (default: repo's)")
+    p.add_argument(
+        "--parameter", action="append", default=[], metavar="KEY=VALUE", help="template parameter"
+    )
+    p.add_argument(
+        "--cv-types",
+        type=_csv,
+        default=None,
+        help="vTypes that are CVs (default: 'cv' on the corridor, every vType on --sumocfg)",
+    )
+    p.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep")
+    p.add_argument("--penetration", type=float, default=1.0, help="share of CVs connected")
+    p.add_argument("--compliance", type=float, default=1.0, help="P(a CV follows advisories)")
+    p.add_argument("--step-length", type=float, default=0.2, help="SUMO step (s)")
+    p.add_argument("--out", type=Path, required=True)
+    p.add_argument("--quiet", action="store_true", help="no progress bar")
+    return None
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(prog="cvadvisory", description=__doc__.split("\n\n")[0])
+    sub = parser.add_subparsers(dest="command", required=True)
+
+    sim = sub.add_parser("simulate", help="one run")
+    _common(sim)
+    sim.add_argument("--density", choices=DENSITIES, default="medium")
+    sim.add_argument("--controller", choices=CONTROLLERS, default="none")
+    sim.add_argument("--seed", type=int, default=1)
+    sim.add_argument("--gui", action="store_true", help="traci + sumo-gui")
+
+    exp = sub.add_parser("experiment", help="the study: groups x seeds x controllers")
+    _common(exp)
+    exp.add_argument("--densities", type=_csv, default=list(DENSITIES))
+    exp.add_argument("--seeds", type=int, default=10, help="seeds 1..N")
+    exp.add_argument("--controllers", type=_csv, default=list(CONTROLLERS))
+    exp.add_argument("--jobs", type=int, default=2, help="parallel processes")
+
+    local = sub.add_parser("local", help="the embedded local cloud")
+    local.add_argument("action", choices=("up",))
+    bench = sub.add_parser("bench", help="benchmarks")
+    bench.add_argument("target", choices=("core", "cloud"))
+    return parser
+
+
+_DELEGATES = {
+    ("local", "up"): ("cvadvisory.cloud.localcloud", "up_main"),
+    ("bench", "core"): ("cvadvisory.bench_core", "main"),
+    ("bench", "cloud"): ("cvadvisory.cloud.bench", "main"),
+}
+
+
+def _delegate(argv: list[str]) -> int | None:
+    if len(argv) >= 2 and (argv[0], argv[1]) in _DELEGATES:
+        module, func = _DELEGATES[(argv[0], argv[1])]
+        try:
+            fn = getattr(importlib.import_module(module), func)
+        except (ImportError, AttributeError) as exc:
+            print(
+                f"cvadvisory {argv[0]} {argv[1]}: {module}.{func} unavailable ({exc})",
+                file=sys.stderr,
+            )
+            return 2
+        return int(fn(argv[2:]))
+    return None
+
+
+def main(argv: list[str] | None = None) -> int:
+    args_list = list(sys.argv[1:] if argv is None else argv)
+    delegated = _delegate(args_list)
+    if delegated is not None:
+        return delegated
+    args = build_parser().parse_args(args_list)
+    try:
+        if args.command == "simulate":
+            return _simulate(args)
+        if args.command == "experiment":
+            return _experiment(args)
+    except KeyboardInterrupt:
+        print("interrupted", file=sys.stderr)
+        return 130
+    build_parser().print_help()
+    return 2
+
+
+def _cloud_opts(args: argparse.Namespace) -> object:
+    from .experiment import DEFAULT_TEMPLATE, CloudOptions
+
+    params = dict(kv.split("=", 1) for kv in args.parameter)
+    return CloudOptions(
+        transport=args.transport,
+        stack_name=args.stack_name,
+        region=args.region,
+        template=args.template or DEFAULT_TEMPLATE,
+        parameters=params,
+    )
+
+
+def _cv_types(args: argparse.Namespace) -> frozenset[str] | None:
+    if args.cv_types is not None:
+        return frozenset(args.cv_types)
+    return None if args.sumocfg is not None else frozenset({"cv"})
+
+
+def _simulate(args: argparse.Namespace) -> int:
+    from .experiment import CloudOptions, session_factory
+    from .report import load_run, write_report
+    from .sumo.driver import RunConfig, run
+    from .sumo.scenario import Scenario, corridor_sumocfg
+
+    if args.sumocfg is not None:
+        sc, group = Scenario.from_sumocfg(args.sumocfg), "custom"
+    else:
+        sc, group = (
+            Scenario.from_sumocfg(corridor_sumocfg(args.density), name="corridor"),
+            args.density,
+        )
+    opts = cast(CloudOptions, _cloud_opts(args))
+    cfg = RunConfig(
+        scenario=sc,
+        controller=cast(Controller, args.controller),
+        seed=args.seed,
+        out=args.out,
+        group=group,
+        cv_types=_cv_types(args),
+        step_length_s=args.step_length,
+        pacing=cast(Pacing, args.pacing),
+        penetration=args.penetration,
+        compliance=args.compliance,
+        gui=args.gui,
+        progress=not args.quiet,
+        transport=args.transport,
+    )
+    factory = session_factory(opts, args.out / "cloud") if args.controller == "cloud" else None
+    res = run(cfg, factory)
+    text = write_report([load_run(args.out)], args.out, figures=False)
+    print(text)
+    print(
+        f"{args.controller} {group} seed {args.seed}: {res.finished}/{res.cvs} CVs finished, "
+        f"sim {res.sim_s:.0f} s in {res.wall_s:.1f} s wall, {res.ticks} ticks, "
+        f"{res.advisories_applied} advisories applied -> {args.out}"
+    )
+    return 0
+
+
+def _experiment(args: argparse.Namespace) -> int:
+    from .experiment import CloudOptions, Job, group_configs, plan_jobs, run_study, write_study_meta
+
+    bad = [c for c in args.controllers if c not in CONTROLLERS]
+    bad += [d for d in args.densities if d not in DENSITIES]
+    if bad:
+        print(f"unknown controllers/densities: {bad}", file=sys.stderr)
+        return 2
+    opts = cast(CloudOptions, _cloud_opts(args))
+    groups = group_configs(args.densities, args.sumocfg)
+    template = Job(
+        group="",
+        sumocfg=groups[0][1],
+        controller="none",
+        seed=0,
+        out=args.out,
+        cv_types=_cv_types(args),
+        pacing=cast(Pacing, args.pacing),
+        penetration=args.penetration,
+        compliance=args.compliance,
+        step_length_s=args.step_length,
+        cloud=opts,
+        scenario_name="corridor" if args.sumocfg is None else args.sumocfg.stem,
+    )
+    seeds = list(range(1, args.seeds + 1))
+    controllers = [cast(Controller, c) for c in args.controllers]
+    jobs = plan_jobs(args.out, groups, seeds, controllers, template)
+    write_study_meta(args.out, {"argv": sys.argv, "jobs": len(jobs), "seeds": seeds})
+    t = time.perf_counter()
+    text = run_study(jobs, args.out, args.jobs, progress=not args.quiet)
+    print(text)
+    print(f"{len(jobs)} runs in {time.perf_counter() - t:.1f} s -> {args.out}")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

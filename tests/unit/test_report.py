@@ -1,0 +1,68 @@
+"""Report on hand-made records: summary.json numbers and reductions are known in advance."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+from cvadvisory.report import RunData, seed_reductions, summarize, write_report
+
+
+def cv(sd: float, tt: float, tit: float = 0.0, fuel: float = 100.0) -> dict[str, float]:
+    return {"stopped_delay_s": sd, "travel_time_s": tt, "tit_s2": tit, "fuel_g": fuel}
+
+
+def runs() -> list[RunData]:
+    return [
+        RunData("none", "low", 1, "corridor", [cv(10, 200, 1.0), cv(30, 220, 3.0)]),
+        RunData("none", "low", 2, "corridor", [cv(20, 210, 2.0)]),
+        RunData("none", "high", 1, "corridor", [cv(40, 300, 4.0, 200.0)]),
+        RunData("cloud", "low", 1, "corridor", [cv(5, 190, 1.0), cv(15, 210, 1.0)],
+                processing_ms=[float(x) for x in range(1, 101)], e2e_ms=[10.0, 20.0]),
+        RunData("cloud", "low", 2, "corridor", [cv(10, 200, 1.0)]),
+        RunData("cloud", "low", 3, "corridor", [cv(0, 100, 0.0)]),  # no `none` run: unpaired
+        RunData("cloud", "high", 1, "corridor", [cv(20, 330, 2.0, 150.0)]),
+    ]  # fmt: skip
+
+
+def test_summary_numbers() -> None:
+    s = summarize(runs())
+    assert s["scenario"] == "corridor"
+    low = s["controllers"]["none"]["low"]
+    assert (low["runs"], low["cvs"]) == (2, 3)
+    assert low["stopped_delay_s"] == pytest.approx(20.0)  # (10 + 30 + 20) / 3, per CV
+    assert low["travel_time_s"] == pytest.approx(210.0)
+    assert low["tit_s2"] == pytest.approx(2.0)
+    assert low["processing_ms_p95"] is None and low["e2e_ms_p95"] is None
+    c_low = s["controllers"]["cloud"]["low"]
+    assert (c_low["runs"], c_low["cvs"]) == (3, 4)
+    assert c_low["stopped_delay_s"] == pytest.approx(7.5)
+    assert c_low["processing_ms_p95"] == pytest.approx(95.05)  # numpy linear percentile of 1..100
+    assert c_low["e2e_ms_p95"] == pytest.approx(19.5)
+    mean = s["controllers"]["none"]["mean"]
+    assert mean["stopped_delay_s"] == pytest.approx(30.0)  # mean of the groups (20, 40)
+    assert (mean["runs"], mean["cvs"]) == (3, 4)
+
+
+def test_reductions_pair_seeds() -> None:
+    red = summarize(runs())["reductions_pct"]["cloud"]
+    # low, seeds 1-2 only: none 20 s; cloud (5 + 15 + 10) / 3 = 10 s -> 50 %
+    assert red["low"]["stopped_delay"] == pytest.approx(50.0)
+    assert red["low"]["travel_time"] == pytest.approx(100 * (210 - 200) / 210)
+    assert red["low"]["tit"] == pytest.approx(50.0)
+    assert red["high"]["stopped_delay"] == pytest.approx(50.0)
+    assert red["high"]["travel_time"] == pytest.approx(-10.0)  # worse is negative
+    assert red["mean"]["travel_time"] == pytest.approx((100 * 10 / 210 - 10.0) / 2)
+    assert "none" not in summarize(runs())["reductions_pct"]
+    assert seed_reductions(runs(), "cloud", "low", "stopped_delay_s") == pytest.approx([50.0, 50.0])
+
+
+def test_write_report(tmp_path: Path) -> None:
+    text = write_report(runs(), tmp_path)
+    on_disk = json.loads((tmp_path / "summary.json").read_text())
+    assert on_disk == json.loads(json.dumps(summarize(runs())))
+    assert "Table 2" in text and "Table 3" in text
+    assert "| cloud | stopped_delay | 50.0 ± 0.0 |" in text
+    assert (tmp_path / "fig6_delays.png").stat().st_size > 1000
+    assert (tmp_path / "fig7_moes.png").stat().st_size > 1000
