@@ -14,7 +14,6 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
-
 from advisory.follower import (
     build_follower_qp,
     build_soft_qp,
@@ -24,7 +23,6 @@ from advisory.follower import (
 )
 from advisory.messages import (
     BSM,
-    SPaT,
     AdvisoryParams,
     Approach,
     IntersectionMap,
@@ -33,14 +31,19 @@ from advisory.messages import (
     PlanPhase,
     PlatoonTask,
     SignalState,
+    SPaT,
     VehicleState,
 )
 from advisory.planner import plan_intersection, prepare_map
 
 S_MAX = 15.646  # 35 mph
-LANE_LEN = 1000.0
-_DIRS = (("W", "main", (1.0, 0.0)), ("E", "main", (-1.0, 0.0)), ("S", "side", (0.0, 1.0)))
-_DIRS += (("N", "side", (0.0, -1.0)),)
+LANE_LEN = 2000.0
+_DIRS: tuple[tuple[str, str, tuple[float, float]], ...] = (
+    ("W", "main", (1.0, 0.0)),
+    ("E", "main", (-1.0, 0.0)),
+    ("S", "side", (0.0, 1.0)),
+    ("N", "side", (0.0, -1.0)),
+)
 
 
 def synthetic_map() -> IntersectionMap:
@@ -77,7 +80,9 @@ def synthetic_spat(now: float, rng: np.random.Generator) -> SPaT:
     )
 
 
-def synthetic_bsms(imap: IntersectionMap, n: int, now: float, rng: np.random.Generator) -> list[BSM]:
+def synthetic_bsms(
+    imap: IntersectionMap, n: int, now: float, rng: np.random.Generator
+) -> list[BSM]:
     """n CVs spread over the 8 lanes; a slow queue near the line, free flow upstream."""
     lanes = [(a, ln) for a in imap.approaches for ln in a.lanes]
     out: list[BSM] = []
@@ -169,7 +174,8 @@ def random_task(n_followers: int, rng: np.random.Generator) -> PlatoonTask:
 
 def bench_qp(max_followers: int, repeats: int, seed: int) -> None:
     rng = np.random.default_rng(seed)
-    print(f"{'followers':>9} {'optimize median ms':>19} {'p95':>6} {'cvxopt median ms':>17} {'p95':>6}")
+    head = ("followers", "optimize median ms", "p95", "cvxopt median ms", "p95")
+    print(f"{head[0]:>9} {head[1]:>19} {head[2]:>6} {head[3]:>17} {head[4]:>6}")
     for n in range(1, max_followers + 1):
         tasks = [random_task(n, rng) for _ in range(repeats)]
         full: list[float] = []

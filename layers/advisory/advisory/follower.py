@@ -190,40 +190,52 @@ def _cvx(a: FloatArray) -> Any:
 
 
 def polish_active_set(
-    x: FloatArray, big_p: FloatArray, q: FloatArray, g: FloatArray, h: FloatArray
+    x: FloatArray,
+    big_p: FloatArray,
+    q: FloatArray,
+    g: FloatArray,
+    h: FloatArray,
+    z: FloatArray | None = None,
+    rounds: int = 8,
 ) -> FloatArray:
     """Refine an interior-point solution by solving the KKT system of its active set exactly.
 
-    The QP is strictly convex, so with the right active set this is the unique optimum to
-    machine precision; the refinement is kept only when it is primal feasible with
-    non-negative multipliers (otherwise the interior-point point is returned unchanged).
+    The active set is guessed from the interior-point multipliers z when given (a constraint
+    is active when its multiplier exceeds its slack), else from the slacks; a few primal-dual
+    active-set corrections follow (drop constraints with negative multipliers, add violated
+    ones). The QP is strictly convex, so a KKT point (stationary, primal feasible,
+    multipliers >= 0) is the unique optimum to machine precision; without one within
+    ``rounds`` the interior-point point is returned unchanged.
     """
     slack = h - g @ x
-    active = slack <= 1e-7 * (1.0 + np.abs(h))
-    if not np.any(active):
+    active = (z > np.maximum(slack, 0.0)) if z is not None else slack <= 1e-7 * (1.0 + np.abs(h))
+    n = big_p.shape[0]
+    feas_tol = 1e-9 * (1.0 + np.abs(h))
+    for _ in range(rounds):
+        idx = np.flatnonzero(active)
+        ga = g[idx]
+        m = idx.shape[0]
+        kkt = np.zeros((n + m, n + m))
+        kkt[:n, :n] = big_p
+        kkt[:n, n:] = ga.T
+        kkt[n:, :n] = ga
+        rhs = np.concatenate([-q, h[idx]])
         try:
-            cand = np.linalg.solve(big_p, -q)
+            sol = np.linalg.solve(kkt, rhs)
         except np.linalg.LinAlgError:
+            sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
+        cand, lam = sol[:n], sol[n:]
+        if not np.all(np.isfinite(sol)):
             return x
-        return cand if np.all(g @ cand <= h + 1e-9) else x
-    ga = g[active]
-    n, m = big_p.shape[0], ga.shape[0]
-    kkt = np.zeros((n + m, n + m))
-    kkt[:n, :n] = big_p
-    kkt[:n, n:] = ga.T
-    kkt[n:, :n] = ga
-    rhs = np.concatenate([-q, h[active]])
-    try:
-        sol = np.linalg.solve(kkt, rhs)
-    except np.linalg.LinAlgError:
-        return x
-    cand, lam = sol[:n], sol[n:]
-    if (
-        np.all(np.isfinite(sol))
-        and np.all(g @ cand <= h + 1e-9 * (1.0 + np.abs(h)))
-        and np.all(lam >= -1e-9)
-    ):
-        return cand
+        resid = big_p @ cand + q + ga.T @ lam
+        if np.max(np.abs(resid), initial=0.0) > 1e-8 * (1.0 + np.max(np.abs(q))):
+            return x
+        viol = g @ cand > h + feas_tol
+        neg = lam < -1e-10 * (1.0 + np.max(np.abs(lam), initial=0.0))
+        if not viol.any() and not neg.any():
+            return cand
+        active[idx[neg]] = False
+        active |= viol
     return x
 
 
@@ -245,7 +257,8 @@ def solve_qp_cvxopt(
     x = np.asarray(sol["x"], dtype=np.float64).ravel()
     if not np.all(np.isfinite(x)) or np.any(g @ x > h + 1e-6 * (1.0 + np.abs(h))):
         return None
-    return polish_active_set(x, big_p, q, g, h)
+    z = np.asarray(sol["z"], dtype=np.float64).ravel() if sol["z"] is not None else None
+    return polish_active_set(x, big_p, q, g, h, z)
 
 
 def solve_hard_cvxopt(qp: FollowerQP) -> FloatArray | None:
@@ -254,14 +267,19 @@ def solve_hard_cvxopt(qp: FollowerQP) -> FloatArray | None:
 
 
 def build_soft_qp(qp: FollowerQP, penalty: float) -> tuple[FloatArray, ...]:
-    """Softened eq 33: variables [u; s], Y + s >= 0, s >= 0, cost J + penalty s's (cvxopt form)."""
+    """Softened eq 33 in cvxopt form: min J + penalty s's  s.t.  Y + s >= 0, s >= 0, eq 32.
+
+    The slack is scaled, s = w / sqrt(penalty), so the variables are [u; w] and the cost is
+    J + w'w: the same minimiser, a much better conditioned problem.
+    """
     n = qp.n
     bm = gap_matrix_eq18(n, qp.dt)
     eye = np.eye(n)
     zero = np.zeros((n, n))
-    big_p = np.block([[2.0 * bm.T @ bm, zero], [zero, 2.0 * penalty * eye]])
+    inv = 1.0 / np.sqrt(penalty)
+    big_p = np.block([[2.0 * bm.T @ bm, zero], [zero, 2.0 * eye]])
     q = np.concatenate([qp.q, np.zeros(n)])
-    g = np.block([[-bm, -eye], [eye, zero], [-eye, zero], [zero, -eye]])
+    g = np.block([[-bm, -inv * eye], [eye, zero], [-eye, zero], [zero, -eye]])
     h = np.concatenate([qp.const, qp.hi, -qp.lo, np.zeros(n)])
     return big_p, q, g, h
 

@@ -106,11 +106,11 @@ class SPaT(_Strict):
 
 
 def tick_of(timestamp: float) -> int:
-    return int(round(timestamp * 1000.0))
+    return round(timestamp * 1000.0)
 
 
 class Lane(_Strict):
-    """Approach lane: centre line polyline (x, y) in travel order, its last point on the stop line."""
+    """Approach lane: centre line (x, y) in travel order, its last point on the stop line."""
 
     lane_id: Id
     signal_group: Id
@@ -189,7 +189,8 @@ class AdvisoryParams(_Strict):
     a_brk: Annotated[float, Strict(), Field(lt=0.0)] = -4.5
     time_gap_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0  # T_g, CTG policy
     standstill_gap_m: Annotated[float, Strict(), Field(ge=0.0)] = 2.0  # g_stand
-    leader_min_offset: Annotated[float, Strict(), Field(ge=0.0)] = 4.4704  # 10 mph below S_max, eq 14
+    # eq 14 floor: S_max - 10 mph
+    leader_min_offset: Annotated[float, Strict(), Field(ge=0.0)] = 4.4704
     dt_s: Annotated[float, Strict(), Field(gt=0.0)] = 1.0  # MPC step = message period
     max_bsm_age_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
     advisory_validity_s: Annotated[float, Strict(), Field(gt=0.0)] = 3.0
@@ -223,7 +224,8 @@ class PlatoonTask(_Strict):
     tick: Annotated[int, Strict(), Field(ge=0)]
     platoon_id: Id
     lane_id: Id
-    window: Annotated[int, Strict(), Field(ge=0)]  # 0 = current green (case I), k >= 1 = k-th next green
+    # 0 = current green (case I), k >= 1 = k-th next green
+    window: Annotated[int, Strict(), Field(ge=0)]
     issued_at: Seconds
     valid_until: Seconds
     speed_limit: Annotated[float, Strict(), Field(gt=0.0, le=70.0)]

@@ -6,6 +6,7 @@ only the tiles its MAP lanes cross, so it never reads the whole corridor (and ne
 
 from __future__ import annotations
 
+import itertools
 import math
 
 from .messages import IntersectionMap
@@ -23,7 +24,7 @@ def tiles_for_map(imap: IntersectionMap, tile_size_m: float) -> tuple[str, ...]:
     for approach in imap.approaches:
         for lane in approach.lanes:
             pts = lane.polyline
-            for (x0, y0), (x1, y1) in zip(pts, pts[1:], strict=False):
+            for (x0, y0), (x1, y1) in itertools.pairwise(pts):
                 n = max(1, math.ceil(math.dist((x0, y0), (x1, y1)) / step))
                 for i in range(n + 1):
                     t = i / n
