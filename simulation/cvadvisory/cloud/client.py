@@ -69,7 +69,7 @@ class CloudClient:
         *,
         endpoints: Mapping[str, str] | None = None,
         bsm_ttl_s: float = 600.0,
-        poll_interval_s: float = 0.004,
+        poll_interval_s: float = 0.02,
         after_put_spat: Callable[[str], None] | None = None,
         on_close: Callable[[], None] | None = None,
     ) -> None:

@@ -127,6 +127,11 @@ def lambda_environment(
             # Like `sam local`: libraries (Powertools Tracer) then skip X-Ray.
             "AWS_SAM_LOCAL": "true",
             "PYTHONUNBUFFERED": "1",
+            # One BLAS thread per execution environment: a Lambda of 1 GB has ~0.6 vCPU, and
+            # several workers with a BLAS pool each oversubscribe a 2-core laptop.
+            "OMP_NUM_THREADS": "1",
+            "OPENBLAS_NUM_THREADS": "1",
+            "MKL_NUM_THREADS": "1",
         }
     )
     for service, url in endpoints.items():
@@ -954,11 +959,11 @@ class InvokeHook:
         body = request.body or b""
         if not isinstance(body, bytes):
             body = body.read() if hasattr(body, "read") else str(body).encode()
-        reply = self._service.handle(
-            request.method, urlsplit(request.url).path, dict(request.headers.items()), body
-        )
-        headers = HeadersDict({k: v for k, v in reply.headers.items()})
-        return AWSResponse(request.url, reply.status, headers, _Raw(reply.body))
+        headers = {
+            k: v.decode() if isinstance(v, bytes) else str(v) for k, v in request.headers.items()
+        }
+        reply = self._service.handle(request.method, urlsplit(request.url).path, headers, body)
+        return AWSResponse(request.url, reply.status, HeadersDict(reply.headers), _Raw(reply.body))
 
 
 @contextlib.contextmanager

@@ -5,7 +5,8 @@ Run as ``python -m cvadvisory.cloud.motoserver``: it binds 127.0.0.1 on a free p
 A separate process gives moto its own GIL on a 2-core laptop. The wrapper adds two control
 endpoints that real AWS does not have and that only the local cloud's own code calls:
 
-- ``GET /_cvadvisory/counts`` -> ``{"dynamodb:Query": n, ...}``; ``POST`` the same path resets.
+- ``GET /_cvadvisory/counts`` -> ``{"dynamodb:Query": n, ...}``; ``POST`` the same path resets
+  (counts and CPU); ``GET /_cvadvisory/cpu`` -> CPU seconds spent in moto by operation.
 - ``GET /_cvadvisory/wait?stream=S&after=N&timeout=T`` returns ``{"puts": M}`` as soon as the
   stream has had more than N PutRecord(s) calls (or after T s). The Kinesis mapping emulator
   long-polls it between empty GetRecords, so an idle shard costs no CPU and a put is seen at once.
@@ -14,13 +15,16 @@ endpoints that real AWS does not have and that only the local cloud's own code c
 from __future__ import annotations
 
 import argparse
+import base64
 import io
 import json
 import re
 import sys
 import threading
-from collections import Counter
+import time
+from collections import Counter, defaultdict
 from collections.abc import Callable, Iterable
+from datetime import datetime
 from typing import Any
 from urllib.parse import parse_qs
 
@@ -67,6 +71,7 @@ class CountingApp:
         self._lock = threading.Condition()
         self._counts: Counter[str] = Counter()
         self._puts: Counter[str] = Counter()
+        self._cpu: dict[str, float] = defaultdict(float)  # CPU s spent in moto, by operation
 
     def __call__(self, environ: dict[str, Any], start_response: StartResponse) -> Iterable[bytes]:
         path = environ.get("PATH_INFO", "")
@@ -77,9 +82,12 @@ class CountingApp:
         environ["wsgi.input"] = io.BytesIO(body)
         label = operation_label(environ, body)
         target = environ.get("HTTP_X_AMZ_TARGET", "")
+        t0 = time.thread_time()
         result = self._app(environ, start_response)
+        cpu = time.thread_time() - t0
         with self._lock:
             self._counts[label] += 1
+            self._cpu[label] += cpu
             if target in _PUT_TARGETS:
                 stream = _stream_of(body)
                 if stream:
@@ -96,6 +104,13 @@ class CountingApp:
                 doc = dict(self._counts)
                 if environ.get("REQUEST_METHOD") == "POST":
                     self._counts.clear()
+                    self._cpu.clear()
+        elif path == "/_cvadvisory/cpu":
+            with self._lock:
+                cpu_doc = {k: round(v, 6) for k, v in self._cpu.items()}
+            payload = json.dumps(cpu_doc).encode()
+            start_response("200 OK", [("Content-Type", "application/json")])
+            return [payload]
         elif path == "/_cvadvisory/wait":
             q = parse_qs(environ.get("QUERY_STRING", ""))
             stream = q.get("stream", [""])[0]
@@ -115,6 +130,110 @@ class CountingApp:
         return [payload]
 
 
+def _json_default(obj: Any) -> Any:
+    if isinstance(obj, bytes | bytearray):
+        return base64.b64encode(obj).decode()
+    if isinstance(obj, datetime):
+        return obj.timestamp()
+    raise TypeError(f"{type(obj).__name__} is not JSON serializable")
+
+
+def speed_up_dynamodb_items() -> Callable[[], None]:
+    """Serialize moto's item-carrying DynamoDB results with json.dumps.
+
+    moto 5.2 walks botocore's shape model for every attribute value it returns (~1 ms per
+    item: a 150-item Query costs ~180 ms). A DynamoDB JSON 1.0 success body *is* the result
+    dict (AttributeValues are already in wire form; B values are bytes -> base64, timestamps
+    -> epoch seconds), so we emit it directly. Errors keep moto's own serializer.
+    """
+    from moto.dynamodb import responses
+
+    original = responses.DynamoResult.execute_result
+
+    def execute_result(self: Any, context: Any) -> Any:
+        if isinstance(self.result, BaseException):
+            return original(self, context)
+        body = json.dumps(self.result, default=_json_default, separators=(",", ":"))
+        return 200, {"Content-Type": "application/x-amz-json-1.0"}, body
+
+    responses.DynamoResult.execute_result = execute_result  # type: ignore[method-assign]
+
+    def undo() -> None:
+        responses.DynamoResult.execute_result = original  # type: ignore[method-assign]
+
+    return undo
+
+
+def speed_up_transactions() -> Callable[[], None]:
+    """TransactWriteItems with an item-level undo log instead of moto's table deep copies.
+
+    moto backs up the *whole table* (deepcopy, once per item of the transaction) before
+    applying a transaction: ~30 ms per advisory transaction once the tables hold a few hundred
+    items, and growing. Here only the items the transaction touches are backed up and restored
+    when moto cancels it; the checks and writes are moto's own. Returns the undo.
+    """
+    import copy as _copy
+
+    from moto.dynamodb import models
+    from moto.dynamodb.models.table import Table
+
+    original = models.DynamoDBBackend.transact_write_items
+    local = threading.local()
+
+    class _Copy:
+        @staticmethod
+        def deepcopy(obj: Any, memo: Any = None) -> Any:
+            if getattr(local, "active", False) and isinstance(obj, Table):
+                return obj  # moto's rollback then re-assigns the live table: a no-op
+            return _copy.deepcopy(obj, memo)
+
+        def __getattr__(self, name: str) -> Any:
+            return getattr(_copy, name)
+
+    def transact_write_items(self: Any, transact_items: list[dict[str, Any]]) -> None:
+        undo: list[tuple[Any, Any, Any, Any]] = []  # (table, hash, range, old item | None)
+        for item in transact_items:
+            try:
+                _, op = next(iter(item.items()))
+                table = self.get_table(op["TableName"])
+                key = op.get("Key")
+                if key is None:
+                    attrs = op["Item"]
+                    key = {table.hash_key_attr: attrs[table.hash_key_attr]}
+                    if table.range_key_attr is not None:
+                        key[table.range_key_attr] = attrs[table.range_key_attr]
+                h, r = self.get_keys_value(table, key)
+                undo.append((table, h, r, _copy.deepcopy(table.get_item(h, r))))
+            except Exception:  # malformed: moto's own validation reports it below
+                continue
+        local.active = True
+        try:
+            original(self, transact_items)
+        except BaseException:
+            for table, h, r, old in reversed(undo):
+                if old is None:
+                    if r is None:
+                        table.items.pop(h, None)
+                    else:
+                        table.items.get(h, {}).pop(r, None)
+                elif r is None:
+                    table.items[h] = old
+                else:
+                    table.items[h][r] = old
+            raise
+        finally:
+            local.active = False
+
+    models.copy = _Copy()  # type: ignore[attr-defined]
+    models.DynamoDBBackend.transact_write_items = transact_write_items  # type: ignore[method-assign]
+
+    def undo() -> None:
+        models.copy = _copy  # type: ignore[attr-defined]
+        models.DynamoDBBackend.transact_write_items = original  # type: ignore[method-assign]
+
+    return undo
+
+
 def _watch_parent() -> None:
     """Exit when the parent closes our stdin (or dies): never outlive the local cloud."""
     try:
@@ -130,6 +249,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__)
     parser.add_argument("--host", default="127.0.0.1")
     parser.add_argument("--port", type=int, default=0)
+    parser.add_argument(
+        "--moto-serializer", action="store_true", help="keep moto's slow DynamoDB serializer"
+    )
     args = parser.parse_args(argv)
 
     from moto.moto_server.werkzeug_app import (
@@ -142,6 +264,9 @@ def main(argv: list[str] | None = None) -> int:
         def log_request(self, *a: Any, **k: Any) -> None:  # one line per request is noise
             pass
 
+    if not args.moto_serializer:
+        speed_up_dynamodb_items()
+        speed_up_transactions()
     app = CountingApp(DomainDispatcherApplication(create_backend_app))
     server = make_server(args.host, args.port, app, threaded=True, request_handler=QuietHandler)
     threading.Thread(target=_watch_parent, daemon=True).start()

@@ -1,0 +1,52 @@
+"""Counting AWS API calls made in this process (the inproc transport's counterpart of the
+moto wrapper's server-side counts): a botocore ``before-call`` hook on every session."""
+
+from __future__ import annotations
+
+import contextlib
+import threading
+from collections import Counter
+from collections.abc import Iterator
+from typing import Any
+
+
+class CallCounter:
+    """``service:Operation`` -> calls, for every boto3 client created while installed."""
+
+    def __init__(self, skip_services: tuple[str, ...] = ()) -> None:
+        self._lock = threading.Lock()
+        self._skip = skip_services
+        self.counts: Counter[str] = Counter()
+
+    def __call__(self, event_name: str = "", **_: Any) -> None:
+        parts = event_name.split(".")
+        if len(parts) >= 3 and parts[1] not in self._skip:
+            with self._lock:
+                self.counts[f"{parts[1]}:{parts[2]}"] += 1
+
+    def snapshot(self) -> Counter[str]:
+        with self._lock:
+            return Counter(self.counts)
+
+    def reset(self) -> None:
+        with self._lock:
+            self.counts.clear()
+
+
+@contextlib.contextmanager
+def installed(counter: CallCounter) -> Iterator[CallCounter]:
+    import boto3
+    import botocore.handlers
+
+    entry = ("before-call", counter)
+    botocore.handlers.BUILTIN_HANDLERS.append(entry)
+    default = boto3.DEFAULT_SESSION
+    if default is not None:
+        default.events.register("before-call", counter)
+    try:
+        yield counter
+    finally:
+        with contextlib.suppress(ValueError):
+            botocore.handlers.BUILTIN_HANDLERS.remove(entry)
+        if default is not None:
+            default.events.unregister("before-call", counter)

@@ -1,0 +1,219 @@
+"""The three transports behind one CloudSession: ``inproc``, ``local`` and ``aws``.
+
+All three run the same handlers of functions/ through the same boto3 calls; only where the
+calls land differs:
+
+- ``inproc``: moto in this process (``mock_aws``); the Kinesis mapping logic of esm.py runs
+  synchronously right after each ``put_spat`` and the Event invokes it causes are run before
+  ``put_spat`` returns, so a study is deterministic and fast (handlers run one at a time);
+- ``local``: the embedded local cloud (localcloud.LocalCloud) on 127.0.0.1;
+- ``aws``: a deployed stack, names read from its CloudFormation outputs.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+from collections import Counter
+from collections.abc import Callable, Iterator, Mapping
+from pathlib import Path
+from typing import Any, Literal
+
+import boto3
+
+from .apicount import CallCounter, installed
+from .client import CloudClient
+from .esm import KinesisMapping
+from .lambda_runtime import (
+    InprocFunction,
+    LambdaService,
+    function_arn,
+    install_invoke_hook,
+    lambda_environment,
+)
+from .motoserver import speed_up_dynamodb_items, speed_up_transactions
+from .localcloud import DEFAULT_TEMPLATE, Deploy, LocalCloud, template_deploy
+
+Transport = Literal["inproc", "local", "aws"]
+
+
+class Session(CloudClient):
+    """A CloudClient that also reports the transport's API call counts (for benchmarks)."""
+
+    transport: Transport = "aws"
+    local: LocalCloud | None = None  # the local transport's cloud
+    service: LambdaService | None = None  # the Lambda runtime (local and inproc)
+    mappings: Mapping[str, list[KinesisMapping]] | None = None  # inproc: stream -> mappings
+    _counts: Callable[[], Counter[str]] | None = None
+    _reset: Callable[[], None] | None = None
+
+    def api_counts(self) -> Counter[str]:
+        return self._counts() if self._counts else Counter()
+
+    def reset_counts(self) -> None:
+        if self._reset:
+            self._reset()
+
+
+def _session(
+    base: boto3.Session,
+    names: Any,
+    transport: Transport,
+    endpoints: Mapping[str, str] | None = None,
+    after_put_spat: Callable[[str], None] | None = None,
+    counts: Callable[[], Counter[str]] | None = None,
+    reset: Callable[[], None] | None = None,
+    **client_options: Any,
+) -> Session:
+    s = Session(base, names, endpoints=endpoints, after_put_spat=after_put_spat, **client_options)
+    s.transport = transport
+    s._counts = counts
+    s._reset = reset
+    return s
+
+
+@contextlib.contextmanager
+def open_cloud(
+    transport: Transport,
+    *,
+    template: Path = DEFAULT_TEMPLATE,
+    parameters: Mapping[str, str] | None = None,
+    stack_name: str = "cvadvisory",
+    region: str = "us-east-1",
+    workdir: Path | None = None,
+    deploy: Deploy | None = None,
+    local_options: Mapping[str, Any] | None = None,
+    client_options: Mapping[str, Any] | None = None,
+) -> Iterator[Session]:
+    """A CloudSession on the given transport; everything it started is stopped on exit.
+
+    ``local_options`` go to LocalCloud (default_concurrency, max_concurrency, prewarm,
+    retry_backoff_s, esm_idle_poll_s, esm_wake_on_put, lambda_port); ``client_options`` to
+    CloudClient (bsm_ttl_s, poll_interval_s). ``deploy`` replaces template materialization
+    (tests). The ``aws`` transport uses the default credential chain.
+    """
+    params = dict(parameters or {})
+    copts = dict(client_options or {})
+    if transport == "local":
+        with LocalCloud(
+            template,
+            params,
+            stack_name=stack_name,
+            region=region,
+            workdir=workdir,
+            deploy=deploy,
+            **dict(local_options or {}),
+        ) as cloud:
+            assert cloud.session is not None
+            s = _session(
+                cloud.session,
+                cloud.names,
+                "local",
+                endpoints=cloud.endpoints,
+                counts=cloud.api_counts,
+                reset=cloud.reset_counts,
+                **copts,
+            )
+            s.local = cloud
+            s.service = cloud.service
+            try:
+                yield s
+            finally:
+                s.close()
+    elif transport == "inproc":
+        with _inproc(template, params, stack_name, region, workdir, deploy, copts) as s:
+            yield s
+    elif transport == "aws":
+        base = boto3.Session(region_name=region)
+        from .template import resource_names
+
+        cfn = base.client("cloudformation")
+        stack = cfn.describe_stacks(StackName=stack_name)["Stacks"][0]
+        outputs = {o["OutputKey"]: o["OutputValue"] for o in stack.get("Outputs", [])}
+        s = _session(base, resource_names(outputs), "aws", **copts)
+        try:
+            yield s
+        finally:
+            s.close()
+    else:
+        raise ValueError(f"unknown transport {transport!r}")
+
+
+@contextlib.contextmanager
+def _inproc(
+    template: Path,
+    parameters: Mapping[str, str],
+    stack_name: str,
+    region: str,
+    workdir: Path | None,
+    deploy: Deploy | None,
+    client_options: Mapping[str, Any],
+) -> Iterator[Session]:
+    from moto import mock_aws
+
+    with contextlib.ExitStack() as stack:
+        if workdir is None:
+            workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="cvadvisory-")))
+        stack.enter_context(mock_aws())
+        stack.callback(speed_up_dynamodb_items())
+        stack.callback(speed_up_transactions())
+        base = boto3.Session(
+            aws_access_key_id="testing",
+            aws_secret_access_key="testing",
+            aws_session_token="testing",
+            region_name=region,
+        )
+        deployed = (deploy or template_deploy(template, parameters, stack_name, region))(base)
+        sqs = base.client("sqs")
+        service = LambdaService(region, sqs, deferred=True)
+        for spec in deployed.functions.values():
+            env = lambda_environment(spec, region, {})  # moto intercepts the AWS endpoints
+            service.add(spec, InprocFunction(spec, env, region))
+        stack.callback(service.close)
+        stack.enter_context(install_invoke_hook(service))
+        counter = stack.enter_context(installed(CallCounter(skip_services=("lambda",))))
+        kinesis = base.client("kinesis")
+        by_stream: dict[str, list[KinesisMapping]] = {}
+        for spec in deployed.functions.values():
+            for src in spec.kinesis_sources:
+                name = spec.name
+
+                def invoke(payload: bytes, name: str = name) -> Any:
+                    res = service.invoke_sync(name, payload)
+                    assert res is not None
+                    return res
+
+                m = KinesisMapping(src, name, function_arn(region, name), invoke, kinesis, sqs, region)
+                by_stream.setdefault(src.stream_name, []).append(m.open())
+
+        def deliver(signal_id: str) -> None:
+            stream = deployed.names.signal_streams[signal_id]
+            while True:  # the record, then the Event invokes it caused, until all is quiet
+                work = sum(m.pump() for m in by_stream.get(stream, []))
+                work += service.drain()
+                if not work:
+                    return
+
+        def counts() -> Counter[str]:
+            out = counter.snapshot()
+            out.update(service.counts)
+            return out
+
+        def reset() -> None:
+            counter.reset()
+            service.counts.clear()
+            service.executions.clear()
+
+        s = _session(
+            base,
+            deployed.names,
+            "inproc",
+            after_put_spat=deliver,
+            counts=counts,
+            reset=reset,
+            **client_options,
+        )
+        stack.callback(s.close)
+        s.mappings = by_stream
+        s.service = service
+        yield s
