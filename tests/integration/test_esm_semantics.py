@@ -8,15 +8,14 @@ import sys
 import time
 from collections.abc import Callable, Iterator
 from pathlib import Path
-from typing import Any
+from typing import Any, cast
 
 import boto3
 import pytest
-
 from cvadvisory.cloud.localcloud import LocalCloud
 
 sys.path.insert(0, str(Path(__file__).parent))
-from handlers_fixture.specs import deploy_fixture  # noqa: E402
+from handlers_fixture.specs import deploy_fixture  # type: ignore[import-not-found]
 
 
 def eventually(check: Callable[[], Any], timeout_s: float = 20.0) -> Any:
@@ -41,7 +40,7 @@ def cloud(tmp_path_factory: pytest.TempPathFactory) -> Iterator[LocalCloud]:
 def client(cloud: LocalCloud, service: str) -> Any:
     env = cloud.client_env()
     return boto3.client(  # an unmodified client, endpoint from the exported variable
-        service,
+        cast(Any, service),
         endpoint_url=env[f"AWS_ENDPOINT_URL_{service.upper()}"],
         region_name=env["AWS_DEFAULT_REGION"],
         aws_access_key_id=env["AWS_ACCESS_KEY_ID"],
@@ -63,9 +62,7 @@ def calls_with(cloud: LocalCloud, prefix: str) -> list[list[str]]:
     """The id lists of every recorded Kinesis batch holding an id with this prefix, in order."""
     ddb = client(cloud, "dynamodb")
     items = ddb.scan(TableName="calls")["Items"]
-    batches = sorted(
-        (float(i["t"]["N"]), [x["S"] for x in i["ids"]["L"]]) for i in items
-    )
+    batches = sorted((float(i["t"]["N"]), [x["S"] for x in i["ids"]["L"]]) for i in items)
     return [ids for _, ids in batches if any(x.startswith(prefix) for x in ids)]
 
 
@@ -92,14 +89,15 @@ def test_partial_failure_redelivers_from_lowest_failed_sequence_number(cloud: Lo
     assert batches[0] == ["pf0", "pf1", "pf2", "pf3", "pf4"]
     assert batches[1] == ["pf2", "pf3", "pf4"]  # checkpoint at pf2, not pf3
     assert len(batches) == 2
-    event = json.loads(
-        client(cloud, "dynamodb").scan(TableName="calls")["Items"][0]["event"]["S"]
-    )
+    event = json.loads(client(cloud, "dynamodb").scan(TableName="calls")["Items"][0]["event"]["S"])
     rec = event["Records"][0]
     assert rec["eventSource"] == "aws:kinesis" and rec["eventName"] == "aws:kinesis:record"
     assert rec["eventID"] == f"shardId-000000000000:{rec['kinesis']['sequenceNumber']}"
     assert set(rec["kinesis"]) == {
-        "kinesisSchemaVersion", "partitionKey", "sequenceNumber", "data",
+        "kinesisSchemaVersion",
+        "partitionKey",
+        "sequenceNumber",
+        "data",
         "approximateArrivalTimestamp",
     }
     assert rec["eventSourceARN"].endswith(":stream/fail") and rec["awsRegion"] == "us-east-1"

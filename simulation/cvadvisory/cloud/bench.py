@@ -19,13 +19,13 @@ from pathlib import Path
 
 from advisory.messages import (
     BSM,
-    SPaT,
     Approach,
     IntersectionMap,
     Lane,
     MovementState,
     PlanPhase,
     SignalState,
+    SPaT,
 )
 
 from .api import CloudSession
@@ -57,11 +57,15 @@ class Scenario:
                     timestamp=t,
                     movements={
                         "main": MovementState(
-                            state=SignalState.RED, min_end=main_end, max_end=main_end,
+                            state=SignalState.RED,
+                            min_end=main_end,
+                            max_end=main_end,
                             likely_end=main_end,
                         ),
                         "side": MovementState(
-                            state=SignalState.GREEN, min_end=side_end, max_end=side_end,
+                            state=SignalState.GREEN,
+                            min_end=side_end,
+                            max_end=side_end,
                             likely_end=side_end,
                         ),
                     },
@@ -111,20 +115,32 @@ def scenario(signals: int = 3, cvs_per_signal: int = 50) -> Scenario:
             IntersectionMap(
                 signal_id=f"J{k + 1}",
                 approaches=(
-                    Approach(approach_id="EB", speed_limit=MAIN_MPS, lanes=(
-                        lane("EB_0", "main", (lo, -1.6), (cx - 10.0, -1.6)),
-                        lane("EB_1", "main", (lo, -4.8), (cx - 10.0, -4.8)),
-                    )),
-                    Approach(approach_id="WB", speed_limit=MAIN_MPS, lanes=(
-                        lane("WB_0", "main", (hi, 1.6), (cx + 10.0, 1.6)),
-                        lane("WB_1", "main", (hi, 4.8), (cx + 10.0, 4.8)),
-                    )),
-                    Approach(approach_id="NB", speed_limit=SIDE_MPS, lanes=(
-                        lane("NB_0", "side", (cx + 1.6, -300.0), (cx + 1.6, -10.0)),
-                    )),
-                    Approach(approach_id="SB", speed_limit=SIDE_MPS, lanes=(
-                        lane("SB_0", "side", (cx - 1.6, 300.0), (cx - 1.6, 10.0)),
-                    )),
+                    Approach(
+                        approach_id="EB",
+                        speed_limit=MAIN_MPS,
+                        lanes=(
+                            lane("EB_0", "main", (lo, -1.6), (cx - 10.0, -1.6)),
+                            lane("EB_1", "main", (lo, -4.8), (cx - 10.0, -4.8)),
+                        ),
+                    ),
+                    Approach(
+                        approach_id="WB",
+                        speed_limit=MAIN_MPS,
+                        lanes=(
+                            lane("WB_0", "main", (hi, 1.6), (cx + 10.0, 1.6)),
+                            lane("WB_1", "main", (hi, 4.8), (cx + 10.0, 4.8)),
+                        ),
+                    ),
+                    Approach(
+                        approach_id="NB",
+                        speed_limit=SIDE_MPS,
+                        lanes=(lane("NB_0", "side", (cx + 1.6, -300.0), (cx + 1.6, -10.0)),),
+                    ),
+                    Approach(
+                        approach_id="SB",
+                        speed_limit=SIDE_MPS,
+                        lanes=(lane("SB_0", "side", (cx - 1.6, 300.0), (cx - 1.6, 10.0)),),
+                    ),
                 ),
             )
         )
@@ -145,16 +161,14 @@ class TickResult:
 def run_tick(
     cloud: CloudSession, sc: Scenario, t: float, advance_m: float = 0.0, timeout_s: float = 10.0
 ) -> dict[str, float | None]:
-    """One 1 Hz tick: upload BSMs, put every SPaT, wait; processing ms per signal (None: timeout)."""
+    """One 1 Hz tick: upload BSMs, put every SPaT, wait; processing ms per signal (None: none)."""
     cloud.put_bsms(sc.bsms(t, advance_m))
     ticks: dict[str, tuple[int, float]] = {}
     for spat in sc.spats(t):
         put = cloud.put_spat(spat)
         ticks[spat.signal_id] = (spat.tick, put.value)
     timings = cloud.wait_for_ticks(ticks, timeout_s)
-    return {
-        sid: (tt.processing_ms if tt.complete else None) for sid, tt in timings.items()
-    }
+    return {sid: (tt.processing_ms if tt.complete else None) for sid, tt in timings.items()}
 
 
 def measure(

@@ -13,11 +13,10 @@ from collections.abc import Callable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 import boto3
-from botocore.config import Config
-
-from advisory.messages import BSM, SPaT, Advisory, IntersectionMap, PlanPhase
+from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, SPaT
 from advisory_cloud.models import bsm_to_item, intersection_to_item, item_to_advisory
 from advisory_cloud.repositories import batch_write_items
+from botocore.config import Config
 
 from .api import ResourceNames, TickTiming, Timed
 
@@ -32,7 +31,9 @@ BATCH_GET_MAX_KEYS = 100  # BatchGetItem limit
 DONE_PREFIX = "done_"
 
 
-def tick_timing(signal_id: str, tick: int, put_at: float, item: Mapping[str, Any] | None) -> TickTiming:
+def tick_timing(
+    signal_id: str, tick: int, put_at: float, item: Mapping[str, Any] | None
+) -> TickTiming:
     """TickTiming of one history row (low-level item; None = no row yet)."""
     if item is None:
         return TickTiming(signal_id, tick, put_at, False, None, 0, 0, 0, 0)

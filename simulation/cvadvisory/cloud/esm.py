@@ -195,7 +195,9 @@ class KinesisMapping:
         for r in resp["Records"]:
             ts = r["ApproximateArrivalTimestamp"]
             shard.buffer.append(
-                StreamRecord(r["SequenceNumber"], r["PartitionKey"], bytes(r["Data"]), ts.timestamp())
+                StreamRecord(
+                    r["SequenceNumber"], r["PartitionKey"], bytes(r["Data"]), ts.timestamp()
+                )
             )
         if resp["Records"] and shard.first_seen is None:
             shard.first_seen = now
@@ -290,9 +292,7 @@ class KinesisMapping:
                 self.stats.invocations += 1
             if res.function_error is None:
                 cut = (
-                    self._failed_from(res, batch)
-                    if self.spec.report_batch_item_failures
-                    else None
+                    self._failed_from(res, batch) if self.spec.report_batch_item_failures else None
                 )
                 if cut is None:
                     with self._stats_lock:
@@ -414,4 +414,3 @@ class KinesisMapping:
         for t in self._threads:
             t.join()
         self._threads.clear()
-

@@ -176,7 +176,10 @@ def error_payload(exc: BaseException) -> dict[str, Any]:
         "errorMessage": str(exc),
         "errorType": type(exc).__name__,
         "requestId": "",
-        "stackTrace": [line.rstrip("\n") for line in traceback.format_list(traceback.StackSummary.from_list(tb))],
+        "stackTrace": [
+            line.rstrip("\n")
+            for line in traceback.format_list(traceback.StackSummary.from_list(tb))
+        ],
     }
 
 
@@ -200,6 +203,10 @@ def load_handler(handler: str, code_dir: Path, module_name: str) -> Callable[[An
     if not callable(fn):
         raise AttributeError(f"Handler '{func_name}' missing on module '{module_path}'")
     return fn  # type: ignore[no-any-return]
+
+
+def _timed_out(request_id: str, timeout_s: float) -> str:
+    return f"{iso_now()} {request_id} Task timed out after {timeout_s:.2f} seconds"
 
 
 def _marshal(result: Any) -> bytes:
@@ -279,8 +286,13 @@ class ProcessFunction:
         }
         with open(self._log_path, "ab") as log:
             proc = subprocess.Popen(
-                [sys.executable, "-m", "cvadvisory.cloud.lambda_runtime", "--worker"]
-                + [json.dumps(config)],
+                [
+                    sys.executable,
+                    "-m",
+                    "cvadvisory.cloud.lambda_runtime",
+                    "--worker",
+                    json.dumps(config),
+                ],
                 env=self._env,
                 cwd=str(self.spec.code_dir),
                 stdin=subprocess.DEVNULL,
@@ -376,7 +388,7 @@ class ProcessFunction:
             # Grace for the pipe round trip; the handler itself sees the exact deadline.
             if not worker.conn.poll(self.spec.timeout_s + 0.05):
                 self._kill(worker)
-                msg = f"{iso_now()} {request_id} Task timed out after {self.spec.timeout_s:.2f} seconds"
+                msg = _timed_out(request_id, self.spec.timeout_s)
                 return InvokeResult(
                     _marshal({"errorMessage": msg}), "Unhandled", request_id, time.time() - t0
                 )
@@ -464,7 +476,9 @@ def _worker_main(config: dict[str, Any]) -> int:
         conn.send_bytes(json.dumps(reply).encode())
 
 
-def _run_handler(handler: Callable[[Any, Any], Any], payload: str, ctx: LambdaContext) -> dict[str, Any]:
+def _run_handler(
+    handler: Callable[[Any, Any], Any], payload: str, ctx: LambdaContext
+) -> dict[str, Any]:
     """Call the handler; the reply carries the JSON result or Lambda's error body."""
     try:
         event = json.loads(payload) if payload else {}
@@ -514,16 +528,33 @@ class InprocFunction:
 
     concurrency = 1
 
-    def __init__(self, spec: FunctionLike, env: Mapping[str, str], region: str) -> None:
+    def __init__(
+        self, spec: FunctionLike, env: Mapping[str, str], region: str, log_path: Path | None = None
+    ) -> None:
         self.spec = spec
         self._env = dict(env)
+        self._log_path = log_path
         self._arn = function_arn(region, spec.name)
         self._handler: Callable[[Any, Any], Any] | None = None
         self._init_error: dict[str, Any] | None = None
         self.cold_starts = 0
 
+    @contextlib.contextmanager
+    def _logs(self) -> Iterator[None]:
+        """The handler's stdout/stderr go to the function's log file, as in the worker."""
+        if self._log_path is None:
+            yield
+            return
+        self._log_path.parent.mkdir(parents=True, exist_ok=True)
+        with (
+            open(self._log_path, "a", buffering=1) as log,
+            contextlib.redirect_stdout(log),
+            contextlib.redirect_stderr(log),
+        ):
+            yield
+
     def _load(self) -> None:
-        with patched_environ(self._env):
+        with self._logs(), patched_environ(self._env):
             try:
                 self._handler = load_handler(
                     self.spec.handler,
@@ -543,11 +574,11 @@ class InprocFunction:
         ctx = LambdaContext(
             self.spec.name, self.spec.memory_mb, self._arn, request_id, t0 + self.spec.timeout_s
         )
-        with patched_environ(self._env):
+        with self._logs(), patched_environ(self._env):
             reply = _run_handler(self._handler, payload.decode(), ctx)
         elapsed = time.time() - t0
         if elapsed > self.spec.timeout_s:
-            msg = f"{iso_now()} {request_id} Task timed out after {self.spec.timeout_s:.2f} seconds"
+            msg = _timed_out(request_id, self.spec.timeout_s)
             return InvokeResult(_marshal({"errorMessage": msg}), "Unhandled", request_id, elapsed)
         return InvokeResult(
             reply["payload"].encode(), "Unhandled" if reply["error"] else None, request_id, elapsed
@@ -782,8 +813,10 @@ class LambdaService:
     def handle(self, method: str, path: str, headers: Mapping[str, str], body: bytes) -> HttpReply:
         """``POST /2015-03-31/functions/{name}/invocations`` with Lambda's status codes."""
         route = path.split("?", 1)[0]
-        if method != "POST" or not route.startswith(INVOKE_PATH) or not route.endswith(
-            "/invocations"
+        if (
+            method != "POST"
+            or not route.startswith(INVOKE_PATH)
+            or not route.endswith("/invocations")
         ):
             return _error_reply(404, "UnknownOperationException", f"no route {method} {route}")
         ref = unquote(route[len(INVOKE_PATH) : -len("/invocations")])
@@ -953,8 +986,10 @@ class InvokeHook:
     def __call__(self, request: Any, event_name: str = "", **_: Any) -> Any:
         if not event_name.startswith("before-send.lambda.Invoke"):
             return None
-        from botocore.awsrequest import AWSResponse, HeadersDict
         from urllib.parse import urlsplit
+
+        from botocore.awsrequest import AWSResponse
+        from botocore.compat import HTTPHeaders
 
         body = request.body or b""
         if not isinstance(body, bytes):
@@ -963,7 +998,10 @@ class InvokeHook:
             k: v.decode() if isinstance(v, bytes) else str(v) for k, v in request.headers.items()
         }
         reply = self._service.handle(request.method, urlsplit(request.url).path, headers, body)
-        return AWSResponse(request.url, reply.status, HeadersDict(reply.headers), _Raw(reply.body))
+        out = HTTPHeaders()
+        for k, v in reply.headers.items():
+            out[k] = v
+        return AWSResponse(request.url, reply.status, out, _Raw(reply.body))
 
 
 @contextlib.contextmanager

@@ -149,7 +149,9 @@ class MotoProcess:
         return self
 
     def get_json(self, path: str, method: str = "GET") -> Any:
-        req = urllib.request.Request(self.url + path, method=method, data=b"" if method == "POST" else None)
+        req = urllib.request.Request(
+            self.url + path, method=method, data=b"" if method == "POST" else None
+        )
         with urllib.request.urlopen(req, timeout=10) as resp:
             return json.loads(resp.read() or b"{}")
 
@@ -239,9 +241,13 @@ class LocalCloud:
         self.endpoints["lambda"] = self._http.url
         fn_endpoints = dict(self.endpoints)
         for spec in self.stack.functions.values():
-            conc = min(spec.reserved_concurrency or self._default_concurrency, self._max_concurrency)
+            conc = min(
+                spec.reserved_concurrency or self._default_concurrency, self._max_concurrency
+            )
             env = lambda_environment(spec, self.region, fn_endpoints)
-            self.service.add(spec, ProcessFunction(spec, env, logs / f"{spec.name}.log", conc, self.region))
+            self.service.add(
+                spec, ProcessFunction(spec, env, logs / f"{spec.name}.log", conc, self.region)
+            )
         if self._prewarm:  # cold starts now, in parallel, not in the first tick
             threads = [
                 threading.Thread(target=self.service.executor(n).prewarm, args=(1,))  # type: ignore[attr-defined]
@@ -269,7 +275,9 @@ class LocalCloud:
                     self.region,
                     retry_backoff_s=self._backoff,
                     idle_poll_s=self._idle_poll,
-                    waiter_factory=(lambda stream: PutWaiter(moto_url, stream)) if self._wake else None,
+                    waiter_factory=(lambda stream: PutWaiter(moto_url, stream))
+                    if self._wake
+                    else None,
                 )
                 self.mappings.append(mapping.open().start())
 
@@ -374,8 +382,10 @@ def up_main(argv: list[str] | None = None) -> int:
             for k, v in cloud.client_env().items():
                 print(f"export {k}={v}")
             n = cloud.names
-            print(f"# tables: {n.trajectory_table} {n.advisory_table} {n.history_table} "
-                  f"{n.intersection_table}")
+            print(
+                f"# tables: {n.trajectory_table} {n.advisory_table} {n.history_table} "
+                f"{n.intersection_table}"
+            )
             print(f"# functions: {n.assigner_function} {n.optimizer_function}")
             print(f"# streams: {','.join(f'{k}={v}' for k, v in n.signal_streams.items())}")
             print(f"# logs: {cloud.workdir / 'logs'}; Ctrl-C stops", flush=True)

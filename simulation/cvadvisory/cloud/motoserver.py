@@ -224,11 +224,11 @@ def speed_up_transactions() -> Callable[[], None]:
         finally:
             local.active = False
 
-    models.copy = _Copy()  # type: ignore[attr-defined]
+    setattr(models, "copy", _Copy())  # noqa: B010 (a module global mypy cannot see)
     models.DynamoDBBackend.transact_write_items = transact_write_items  # type: ignore[method-assign]
 
     def undo() -> None:
-        models.copy = _copy  # type: ignore[attr-defined]
+        setattr(models, "copy", _copy)  # noqa: B010
         models.DynamoDBBackend.transact_write_items = original  # type: ignore[method-assign]
 
     return undo

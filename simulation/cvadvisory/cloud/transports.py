@@ -31,8 +31,8 @@ from .lambda_runtime import (
     install_invoke_hook,
     lambda_environment,
 )
-from .motoserver import speed_up_dynamodb_items, speed_up_transactions
 from .localcloud import DEFAULT_TEMPLATE, Deploy, LocalCloud, template_deploy
+from .motoserver import speed_up_dynamodb_items, speed_up_transactions
 
 Transport = Literal["inproc", "local", "aws"]
 
@@ -157,7 +157,8 @@ def _inproc(
         stack.enter_context(mock_aws())
         stack.callback(speed_up_dynamodb_items())
         stack.callback(speed_up_transactions())
-        base = boto3.Session(
+        counter = stack.enter_context(installed(CallCounter(skip_services=("lambda",))))
+        base = boto3.Session(  # created after the counter: its clients are counted too
             aws_access_key_id="testing",
             aws_secret_access_key="testing",
             aws_session_token="testing",
@@ -168,10 +169,10 @@ def _inproc(
         service = LambdaService(region, sqs, deferred=True)
         for spec in deployed.functions.values():
             env = lambda_environment(spec, region, {})  # moto intercepts the AWS endpoints
-            service.add(spec, InprocFunction(spec, env, region))
+            log = workdir / "logs" / f"{spec.name}.log"
+            service.add(spec, InprocFunction(spec, env, region, log))
         stack.callback(service.close)
         stack.enter_context(install_invoke_hook(service))
-        counter = stack.enter_context(installed(CallCounter(skip_services=("lambda",))))
         kinesis = base.client("kinesis")
         by_stream: dict[str, list[KinesisMapping]] = {}
         for spec in deployed.functions.values():
@@ -183,7 +184,9 @@ def _inproc(
                     assert res is not None
                     return res
 
-                m = KinesisMapping(src, name, function_arn(region, name), invoke, kinesis, sqs, region)
+                m = KinesisMapping(
+                    src, name, function_arn(region, name), invoke, kinesis, sqs, region
+                )
                 by_stream.setdefault(src.stream_name, []).append(m.open())
 
         def deliver(signal_id: str) -> None:

@@ -10,6 +10,7 @@ import json
 import os
 import time
 import uuid
+from typing import Any
 
 import boto3
 
@@ -19,7 +20,7 @@ COUNTERS = os.environ["COUNTER_TABLE"]
 COLD_START_ENV = dict(os.environ)
 
 
-def _kinesis(event, context):
+def _kinesis(event: dict[str, Any], context: Any) -> dict[str, Any]:
     docs = [json.loads(base64.b64decode(r["kinesis"]["data"])) for r in event["Records"]]
     _ddb.put_item(
         TableName=CALLS,
@@ -34,8 +35,8 @@ def _kinesis(event, context):
     for d in docs:
         if d.get("crash"):
             raise RuntimeError(f"poison record {d['id']}")
-    failures = []
-    for rec, d in zip(event["Records"], docs):
+    failures: list[dict[str, str]] = []
+    for rec, d in zip(event["Records"], docs, strict=True):
         if d.get("fail_times"):
             out = _ddb.update_item(
                 TableName=COUNTERS,
@@ -49,7 +50,7 @@ def _kinesis(event, context):
     return {"batchItemFailures": failures}
 
 
-def lambda_handler(event, context):
+def lambda_handler(event: dict[str, Any], context: Any) -> dict[str, Any]:
     if isinstance(event, dict) and "Records" in event:
         return _kinesis(event, context)
     if event.get("crash"):
@@ -64,6 +65,13 @@ def lambda_handler(event, context):
         "aws_request_id": context.aws_request_id,
         "remaining_ms": context.get_remaining_time_in_millis(),
         "pid": os.getpid(),
-        "env": {k: COLD_START_ENV.get(k) for k in ("GREETING", "AWS_LAMBDA_FUNCTION_NAME",
-                                                     "AWS_ENDPOINT_URL_DYNAMODB", "AWS_REGION")},
+        "env": {
+            k: COLD_START_ENV.get(k)
+            for k in (
+                "GREETING",
+                "AWS_LAMBDA_FUNCTION_NAME",
+                "AWS_ENDPOINT_URL_DYNAMODB",
+                "AWS_REGION",
+            )
+        },
     }

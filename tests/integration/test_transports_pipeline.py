@@ -1,0 +1,90 @@
+"""The whole pipeline through the local cloud (real HTTP on loopback: moto server child, our
+Lambda endpoint, worker processes) and parity of one scenario tick between inproc and local."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Iterator
+from pathlib import Path
+
+import pytest
+from advisory.messages import Advisory, Role
+from cvadvisory.cloud.bench import Scenario, scenario
+from cvadvisory.cloud.transports import Session, open_cloud
+
+T0 = 1_900_000_000.0  # fixed epoch so both transports see the same messages
+
+
+@pytest.fixture(scope="module")
+def sc() -> Scenario:
+    return scenario(signals=2, cvs_per_signal=12)
+
+
+def run_ticks(cloud: Session, sc: Scenario, n: int) -> list[dict[str, Advisory]]:
+    cloud.load_intersections(sc.maps, {m.signal_id: sc.plan for m in sc.maps})
+    out = []
+    for i in range(n):
+        t = T0 + i
+        cloud.put_bsms(sc.bsms(t, advance_m=3.0 * i))
+        ticks = {}
+        for spat in sc.spats(t):
+            ticks[spat.signal_id] = (spat.tick, cloud.put_spat(spat).value)
+        timings = cloud.wait_for_ticks(ticks, timeout_s=30.0)
+        assert all(tt.complete for tt in timings.values()), timings
+        ids = [b.vehicle_id for b in sc.bsms(t)]
+        out.append(cloud.get_advisories(ids).value)
+    return out
+
+
+@pytest.fixture(scope="module")
+def local_run(
+    sc: Scenario, tmp_path_factory: pytest.TempPathFactory
+) -> Iterator[tuple[Session, list[dict[str, Advisory]]]]:
+    with open_cloud("local", workdir=tmp_path_factory.mktemp("local")) as cloud:
+        yield cloud, run_ticks(cloud, sc, 2)
+
+
+def test_spat_put_runs_assigner_and_optimizers_and_advisories_are_readable(
+    local_run: tuple[Session, list[dict[str, Advisory]]], sc: Scenario
+) -> None:
+    cloud, results = local_run
+    last = results[-1]
+    spat_tick = sc.spats(T0 + 1)[0].tick
+    vehicles = {b.vehicle_id for b in sc.bsms(T0)}
+    assert set(last) == vehicles  # every approaching CV is advised
+    assert {a.tick for a in last.values()} == {spat_tick}
+    assert {a.role for a in last.values()} == {Role.LEADER, Role.FOLLOWER}
+    assert all(0.0 <= a.speed <= 15.6464 + 1e-6 for a in last.values())
+    # the optimizers ran, invoked asynchronously through our Lambda endpoint over HTTP
+    assert cloud.service is not None
+    assert cloud.service.counts["lambda:Invoke:Event"] > 0
+    assert (
+        cloud.service.executions[cloud.names.optimizer_function]
+        == cloud.service.counts["lambda:Invoke:Event"]
+    )
+    calls = cloud.api_counts()
+    assert calls["kinesis:GetRecords"] > 0 and calls["dynamodb:TransactWriteItems"] > 0
+
+
+def test_history_rows_give_processing_time(
+    local_run: tuple[Session, list[dict[str, Advisory]]], sc: Scenario
+) -> None:
+    cloud, _ = local_run
+    t = T0 + 5
+    cloud.put_bsms(sc.bsms(t))
+    spat = sc.spats(t)[0]
+    put = cloud.put_spat(spat)
+    assert put.elapsed_s > 0 and abs(put.value - time.time()) < 30
+    tt = cloud.wait_for_ticks({spat.signal_id: (spat.tick, put.value)}, 30.0)[spat.signal_id]
+    assert tt.complete and tt.optimizers_done == tt.optimizers_expected > 0
+    assert tt.cvs == sc.cvs_per_signal and tt.processing_ms is not None and tt.processing_ms > 0
+
+
+def test_inproc_and_local_yield_identical_advisories(
+    local_run: tuple[Session, list[dict[str, Advisory]]], sc: Scenario, tmp_path: Path
+) -> None:
+    _, local_results = local_run
+    with open_cloud("inproc", workdir=tmp_path) as cloud:
+        inproc_results = run_ticks(cloud, sc, 2)
+        assert cloud.service is not None and cloud.service.counts["lambda:Invoke:Event"] > 0
+    assert inproc_results == local_results
