@@ -92,6 +92,8 @@ class CloudAdvisor:
         self.processing: dict[tuple[str, int], float | None] = {}
         self.pending: dict[str, tuple[int, float]] = {}
         self.pending_time = 0.0
+        # realtime: rows whose advisory's tick timing arrives later (signal, tick) -> rows
+        self.awaiting: dict[tuple[str, int], list[dict[str, object]]] = {}
         session.load_intersections(maps, {sid: p.plan for sid, p in self.programs.items()})
 
     # -- advisory lifetime -------------------------------------------------------------
@@ -123,6 +125,12 @@ class CloudAdvisor:
             tm = got.get(sid)
             proc = tm.processing_ms if tm is not None and tm.tick == tick else None
             self.processing[(sid, tick)] = proc
+            for late in self.awaiting.pop((sid, tick), []):
+                if proc is not None:
+                    up_ms, down_ms = late["upload_ms"], late["download_ms"]
+                    assert isinstance(up_ms, float) and isinstance(down_ms, float)
+                    late["processing_ms"] = round(proc, 3)
+                    late["e2e_ms"] = round(up_ms + proc + down_ms, 3)
             rows.append(
                 {
                     "time_s": sim_t,
@@ -215,22 +223,26 @@ class CloudAdvisor:
                     self._set_speed(vid, adv.speed)
                     self.applied_speed[vid] = adv.speed
                 self.active[vid] = adv.valid_until
-            rows.append(
-                {
-                    "time_s": sim_t,
-                    "vehicle_id": vid,
-                    "signal_id": adv.signal_id,
-                    "adv_tick": adv.tick,
-                    "new": int(new),
-                    "role": adv.role.value,
-                    "status": adv.status.value,
-                    "advised_speed": round(adv.speed, 4),
-                    "speed": round(float(cvs[vid][tc.VAR_SPEED]), 4),
-                    "applied": int(applied),
-                    "upload_ms": round(up_ms, 3),
-                    "processing_ms": None if proc is None else round(proc, 3),
-                    "download_ms": round(down_ms, 3),
-                    "e2e_ms": None if e2e is None else round(e2e, 3),
-                }
-            )
+            row: dict[str, object] = {
+                "time_s": sim_t,
+                "vehicle_id": vid,
+                "signal_id": adv.signal_id,
+                "adv_tick": adv.tick,
+                "new": int(new),
+                "role": adv.role.value,
+                "status": adv.status.value,
+                "advised_speed": round(adv.speed, 4),
+                "speed": round(float(cvs[vid][tc.VAR_SPEED]), 4),
+                "applied": int(applied),
+                "upload_ms": round(up_ms, 3),
+                "processing_ms": None if proc is None else round(proc, 3),
+                "download_ms": round(down_ms, 3),
+                "e2e_ms": None if e2e is None else round(e2e, 3),
+            }
+            rows.append(row)
+            if new and key not in self.processing:
+                self.awaiting.setdefault(key, []).append(row)
+        if len(self.awaiting) > 64 * max(1, len(self.programs)):
+            for k in list(self.awaiting)[: len(self.awaiting) // 2]:
+                del self.awaiting[k]
         return rows, sig_rows
