@@ -156,6 +156,7 @@ class TickResult:
     processing_ms: list[float]  # one per signal tick
     incomplete: int
     api_calls: Counter[str]
+    moto_cpu_s: dict[str, float] | None = None  # local: CPU s spent in moto, by operation
 
 
 def run_tick(
@@ -191,6 +192,8 @@ def measure(
                     res.processing_ms.append(v)
         if isinstance(cloud, Session):
             res.api_calls = cloud.api_counts()
+            if cloud.local is not None:
+                res.moto_cpu_s = cloud.local.moto_cpu()
     return res
 
 
@@ -231,6 +234,11 @@ def main(argv: list[str] | None = None) -> int:
             for op, c in sorted(r.api_calls.items(), key=lambda kv: -kv[1]):
                 print(f"    {op:42s} {c / args.ticks:8.1f}")
             print(f"    {'total':42s} {sum(r.api_calls.values()) / args.ticks:8.1f}")
+            if r.moto_cpu_s:
+                print("  moto server CPU per tick (ms), by operation:")
+                for op, cpu in sorted(r.moto_cpu_s.items(), key=lambda kv: -kv[1]):
+                    print(f"    {op:42s} {cpu * 1000.0 / args.ticks:8.1f}")
+                print(f"    {'total':42s} {sum(r.moto_cpu_s.values()) * 1000.0 / args.ticks:8.1f}")
     return 0
 
 

@@ -298,6 +298,12 @@ class LocalCloud:
             out.update(self.service.counts)
         return out
 
+    def moto_cpu(self) -> dict[str, float]:
+        """CPU seconds the moto server spent per operation since the last reset."""
+        if self._moto is None:
+            return {}
+        return {k: float(v) for k, v in self._moto.get_json("/_cvadvisory/cpu").items()}
+
     def reset_counts(self) -> None:
         if self._moto is not None:
             self._moto.get_json("/_cvadvisory/counts", method="POST")
