@@ -16,10 +16,10 @@ from collections.abc import Sequence
 import numpy as np
 from advisory.follower import (
     build_follower_qp,
-    build_soft_qp,
     gap_constraint_feasible_eq33,
     optimize_platoon,
-    solve_qp_cvxopt,
+    solve_hard_cvxopt,
+    solve_soft_cvxopt,
 )
 from advisory.messages import (
     BSM,
@@ -185,13 +185,12 @@ def bench_qp(max_followers: int, repeats: int, seed: int) -> None:
             optimize_platoon(task)
             full.append((time.perf_counter() - t0) * 1e3)
             qp = build_follower_qp(task)
-            mats = (
-                (qp.P, qp.q, qp.G, qp.h)
-                if gap_constraint_feasible_eq33(qp)
-                else build_soft_qp(qp, task.params.soft_gap_penalty)
-            )
-            t0 = time.perf_counter()
-            solve_qp_cvxopt(*mats)
+            hard = gap_constraint_feasible_eq33(qp)
+            t0 = time.perf_counter()  # the solve as in optimize_platoon: cvxopt + polish
+            if hard:
+                solve_hard_cvxopt(qp)
+            else:
+                solve_soft_cvxopt(qp, task.params.soft_gap_penalty)
             raw.append((time.perf_counter() - t0) * 1e3)
         fm, fp = _stats(full)
         rm, rp = _stats(raw)

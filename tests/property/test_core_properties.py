@@ -9,11 +9,13 @@ import numpy as np
 import pytest
 import scipy.sparse as sp
 from advisory.follower import (
+    FollowerQP,
     build_follower_qp,
-    build_soft_qp,
     gap_constraint_feasible_eq33,
+    gap_matrix_eq18,
     optimize_platoon,
-    solve_qp_cvxopt,
+    solve_hard_cvxopt,
+    solve_soft_cvxopt,
 )
 from advisory.leader import leader_speed
 from advisory.messages import AdvisoryParams, PlatoonTask, SolverStatus, VehicleState
@@ -177,6 +179,23 @@ def random_task(rng: np.random.Generator) -> PlatoonTask:
     )
 
 
+def slack_form(qp: FollowerQP, penalty: float) -> tuple[np.ndarray, ...]:
+    """The softened problem in its textbook slack form, independent of ``build_soft_qp``.
+
+    Variables [u; w] with the scaled slack s = w / sqrt(penalty): min J + w'w s.t.
+    Y + s >= 0, s >= 0 and eq 32 (well conditioned for the reference solver).
+    """
+    n = qp.n
+    bm = gap_matrix_eq18(n, qp.dt)
+    eye, zero = np.eye(n), np.zeros((n, n))
+    inv = 1.0 / np.sqrt(penalty)
+    big_p = np.block([[2.0 * bm.T @ bm, zero], [zero, 2.0 * eye]])
+    q = np.concatenate([2.0 * bm.T @ qp.const, np.zeros(n)])
+    g = np.block([[-bm, -inv * eye], [eye, zero], [-eye, zero], [zero, -eye]])
+    h = np.concatenate([qp.const, qp.hi, -qp.lo, np.zeros(n)])
+    return big_p, q, g, h
+
+
 def soft_objective(task: PlatoonTask, u: np.ndarray) -> float:
     """J + penalty * s's at the optimal slack s = max(0, -Y) for these controls (from scratch)."""
     vs = (task.leader, *task.followers)
@@ -191,7 +210,12 @@ def soft_objective(task: PlatoonTask, u: np.ndarray) -> float:
 
 @pytest.mark.slow
 def test_cvxopt_matches_clarabel_on_random_platoons() -> None:
-    """Followers' controls and objective agree to 1e-6 relative (slacks are auxiliary)."""
+    """Followers' controls and objective agree to 1e-6 relative (slacks are auxiliary).
+
+    cvxopt runs the production path (solve_hard_cvxopt / solve_soft_cvxopt, whose soft
+    problem is in v = Y + s form); Clarabel solves the eq 26/32/33 matrices, or the slack form
+    written independently here.
+    """
     rng = np.random.default_rng(20240601)
     kinds = {"hard": 0, "soft": 0}
     for _ in range(1000):
@@ -199,12 +223,12 @@ def test_cvxopt_matches_clarabel_on_random_platoons() -> None:
         qp = build_follower_qp(task)
         n = qp.n
         hard = gap_constraint_feasible_eq33(qp)
-        mats = (qp.P, qp.q, qp.G, qp.h) if hard else build_soft_qp(qp, P.soft_gap_penalty)
+        mats = (qp.P, qp.q, qp.G, qp.h) if hard else slack_form(qp, P.soft_gap_penalty)
         kinds["hard" if hard else "soft"] += 1
-        x_cvx = solve_qp_cvxopt(*mats)
-        assert x_cvx is not None
+        u_cvx = solve_hard_cvxopt(qp) if hard else solve_soft_cvxopt(qp, P.soft_gap_penalty)
+        assert u_cvx is not None
         x_ref, _ = reference_solve(*mats)
-        u_cvx, u_ref = x_cvx[:n], x_ref[:n]
+        u_ref = x_ref[:n]
         assert np.max(np.abs(u_cvx - u_ref)) <= 1e-6 * max(1.0, float(np.max(np.abs(u_ref))))
         j_cvx, j_ref = soft_objective(task, u_cvx), soft_objective(task, u_ref)
         assert abs(j_cvx - j_ref) <= 1e-6 * max(1.0, abs(j_ref))

@@ -30,7 +30,10 @@ Solving:
    largest feasible controls chain, ub_i = min(hi_i, ub_{i-1} + r_i / dt), and the problem is
    feasible iff lo_i <= ub_i for every i. Feasible -> cvxopt QP -> OPTIMAL.
 3. Infeasible (a follower already too close to brake back to its target gap in one step):
-   slack s >= 0 with Y + s >= 0 and cost J + soft_gap_penalty * s^T s -> SOFTENED.
+   slack s >= 0 with Y + s >= 0 and cost J + soft_gap_penalty * s^T s -> SOFTENED, posed with
+   v = Y + s >= 0 as variable so that all constraints are simple bounds (``build_soft_qp``).
+Each cvxopt solve is a loose pass whose active set the exact KKT polish turns into the optimum
+(kept only when certified), else a tight pass continuing from the loose iterate.
 4. If cvxopt fails on that too: every follower brakes as hard as eq 31 allows -> FALLBACK.
 The resulting u is clipped into eq 31 (solver round-off) and S_adv = 2 u - S.
 """
@@ -55,6 +58,15 @@ CVXOPT_OPTIONS: dict[str, Any] = {
     "abstol": 1e-10,
     "reltol": 1e-10,
     "feastol": 1e-10,
+    "maxiters": 100,
+}
+# First pass: just enough interior-point iterations to identify the active set, which the
+# exact polish then turns into the optimum (kept only when KKT-certified).
+FAST_OPTIONS: dict[str, Any] = {
+    "show_progress": False,
+    "abstol": 1e-5,
+    "reltol": 1e-5,
+    "feastol": 1e-7,
     "maxiters": 100,
 }
 
@@ -189,6 +201,49 @@ def _cvx(a: FloatArray) -> Any:
     return matrix(np.ascontiguousarray(a, dtype=np.float64).reshape(a.shape[0], -1), tc="d")
 
 
+def _polish(
+    x: FloatArray,
+    big_p: FloatArray,
+    q: FloatArray,
+    g: FloatArray,
+    h: FloatArray,
+    z: FloatArray | None,
+    rounds: int,
+) -> FloatArray | None:
+    """The KKT-certified optimum near x (see ``polish_active_set``), or None."""
+    slack = h - g @ x
+    active = (z > np.maximum(slack, 0.0)) if z is not None else slack <= 1e-7 * (1.0 + np.abs(h))
+    n = big_p.shape[0]
+    feas_tol = 1e-9 * (1.0 + np.abs(h))
+    stat_tol = 1e-8 * (1.0 + float(np.max(np.abs(q), initial=0.0)))
+    for _ in range(rounds):
+        idx = np.flatnonzero(active)
+        ga = g[idx]
+        m = idx.shape[0]
+        kkt = np.zeros((n + m, n + m))
+        kkt[:n, :n] = big_p
+        kkt[:n, n:] = ga.T
+        kkt[n:, :n] = ga
+        rhs = np.concatenate([-q, h[idx]])
+        try:
+            sol = np.linalg.solve(kkt, rhs)
+        except np.linalg.LinAlgError:
+            return None  # degenerate active set (dependent rows): leave it to the solver
+        if not np.all(np.isfinite(sol)):
+            return None
+        cand, lam = sol[:n], sol[n:]
+        resid = big_p @ cand + q + ga.T @ lam
+        if np.max(np.abs(resid), initial=0.0) > stat_tol:
+            return None
+        viol = g @ cand > h + feas_tol
+        neg = lam < -1e-10 * (1.0 + np.max(np.abs(lam), initial=0.0))
+        if not viol.any() and not neg.any():
+            return cand
+        active[idx[neg]] = False
+        active |= viol
+    return None
+
+
 def polish_active_set(
     x: FloatArray,
     big_p: FloatArray,
@@ -207,49 +262,20 @@ def polish_active_set(
     multipliers >= 0) is the unique optimum to machine precision; without one within
     ``rounds`` the interior-point point is returned unchanged.
     """
-    slack = h - g @ x
-    active = (z > np.maximum(slack, 0.0)) if z is not None else slack <= 1e-7 * (1.0 + np.abs(h))
-    n = big_p.shape[0]
-    feas_tol = 1e-9 * (1.0 + np.abs(h))
-    for _ in range(rounds):
-        idx = np.flatnonzero(active)
-        ga = g[idx]
-        m = idx.shape[0]
-        kkt = np.zeros((n + m, n + m))
-        kkt[:n, :n] = big_p
-        kkt[:n, n:] = ga.T
-        kkt[n:, :n] = ga
-        rhs = np.concatenate([-q, h[idx]])
-        try:
-            sol = np.linalg.solve(kkt, rhs)
-        except np.linalg.LinAlgError:
-            sol = np.linalg.lstsq(kkt, rhs, rcond=None)[0]
-        cand, lam = sol[:n], sol[n:]
-        if not np.all(np.isfinite(sol)):
-            return x
-        resid = big_p @ cand + q + ga.T @ lam
-        if np.max(np.abs(resid), initial=0.0) > 1e-8 * (1.0 + np.max(np.abs(q))):
-            return x
-        viol = g @ cand > h + feas_tol
-        neg = lam < -1e-10 * (1.0 + np.max(np.abs(lam), initial=0.0))
-        if not viol.any() and not neg.any():
-            return cand
-        active[idx[neg]] = False
-        active |= viol
-    return x
+    cand = _polish(x, big_p, q, g, h, z, rounds)
+    return x if cand is None else cand
 
 
-def solve_qp_cvxopt(
-    big_p: FloatArray, q: FloatArray, g: FloatArray, h: FloatArray
-) -> FloatArray | None:
-    """min 1/2 x'Px + q'x s.t. Gx <= h with cvxopt.solvers.qp (+ active-set polish).
-
-    Returns None when cvxopt fails, raises inside (e.g. an infeasible problem) or stops at a
-    point that is not feasible to 1e-6; an 'unknown' status with a feasible point (stalled at
-    the tight tolerances) is accepted, since the polish makes it exact.
-    """
+def _run_cvxopt(
+    mats: tuple[Any, Any, Any, Any],
+    g: FloatArray,
+    h: FloatArray,
+    options: dict[str, Any],
+    initvals: dict[str, Any] | None,
+) -> tuple[FloatArray, dict[str, Any]] | None:
+    """One cvxopt.solvers.qp call; (x, raw solution) when x is finite and feasible to 1e-6."""
     try:
-        sol = solvers.qp(_cvx(big_p), _cvx(q), _cvx(g), _cvx(h), options=CVXOPT_OPTIONS)
+        sol = solvers.qp(*mats, initvals=initvals, options=options)
     except (ValueError, ArithmeticError):
         return None
     if sol["x"] is None or sol["status"] not in ("optimal", "unknown"):
@@ -257,30 +283,79 @@ def solve_qp_cvxopt(
     x = np.asarray(sol["x"], dtype=np.float64).ravel()
     if not np.all(np.isfinite(x)) or np.any(g @ x > h + 1e-6 * (1.0 + np.abs(h))):
         return None
-    z = np.asarray(sol["z"], dtype=np.float64).ravel() if sol["z"] is not None else None
-    return polish_active_set(x, big_p, q, g, h, z)
+    return x, sol
+
+
+def solve_qp_cvxopt(
+    big_p: FloatArray,
+    q: FloatArray,
+    g: FloatArray,
+    h: FloatArray,
+) -> FloatArray | None:
+    """min 1/2 x'Px + q'x s.t. Gx <= h with cvxopt.solvers.qp (+ active-set polish).
+
+    Two stages: cvxopt with loose tolerances (FAST_OPTIONS), whose iterate is refined by the
+    active-set polish and kept only when that certifies it as the KKT point (hence the exact
+    optimum); otherwise cvxopt continues from its own interior iterate at the tight
+    CVXOPT_OPTIONS and the polished result is returned as before. Returns None when cvxopt
+    fails, raises inside (e.g. an infeasible problem) or stops at a point that is not feasible
+    to 1e-6; an 'unknown' status with a feasible point (stalled at the tight tolerances) is
+    accepted, since the polish makes it exact.
+    """
+    mats = (_cvx(big_p), _cvx(q), _cvx(g), _cvx(h))
+    fast = _run_cvxopt(mats, g, h, FAST_OPTIONS, None)
+    init: dict[str, Any] | None = None
+    if fast is not None:
+        x, sol = fast
+        z = np.asarray(sol["z"], dtype=np.float64).ravel()
+        cand = _polish(x, big_p, q, g, h, z, rounds=4)
+        if cand is not None:
+            return cand
+        init = {"x": sol["x"], "s": sol["s"], "z": sol["z"]}
+    tight = _run_cvxopt(mats, g, h, CVXOPT_OPTIONS, init)
+    if tight is None and init is not None:  # the warm start itself misled cvxopt: cold start
+        tight = _run_cvxopt(mats, g, h, CVXOPT_OPTIONS, None)
+    if tight is None:
+        return None
+    x_tight, sol = tight
+    z_tight = np.asarray(sol["z"], dtype=np.float64).ravel() if sol["z"] is not None else None
+    return polish_active_set(x_tight, big_p, q, g, h, z_tight)
 
 
 def solve_hard_cvxopt(qp: FollowerQP) -> FloatArray | None:
-    """cvxopt on the hard problem (eqs 26, 32, 33); None when it fails."""
-    return solve_qp_cvxopt(qp.P, qp.q, qp.G, qp.h)
+    """cvxopt on the hard problem (eqs 26, 32, 33); None when it fails.
+
+    The cost is scaled to |q|_inf <= 1 (same minimiser): fewer interior-point iterations.
+    """
+    scale = 1.0 / max(1.0, float(np.max(np.abs(qp.q))))
+    return solve_qp_cvxopt(scale * qp.P, scale * qp.q, qp.G, qp.h)
 
 
 def build_soft_qp(qp: FollowerQP, penalty: float) -> tuple[FloatArray, ...]:
-    """Softened eq 33 in cvxopt form: min J + penalty s's  s.t.  Y + s >= 0, s >= 0, eq 32.
+    """Softened eq 33 in cvxopt form: min J + penalty s's  s.t.  Y + s >= 0, eq 32.
 
-    The slack is scaled, s = w / sqrt(penalty), so the variables are [u; w] and the cost is
-    J + w'w: the same minimiser, a much better conditioned problem.
+    Written with v = Y + s instead of s: variables [u; v], cost (J + penalty |v - Y|^2) /
+    penalty, constraints v >= 0 and eq 32 -- only simple bounds, which cvxopt's interior point
+    handles in about half the iterations of the slack form with its general rows
+    (-Y - s <= 0). The same minimiser u (s = v - Y >= 0 need not be imposed: for fixed u the
+    best s is max(0, -Y) anyway, a negative one only adds cost).
     """
     n = qp.n
     bm = gap_matrix_eq18(n, qp.dt)
-    eye = np.eye(n)
-    zero = np.zeros((n, n))
-    inv = 1.0 / np.sqrt(penalty)
-    big_p = np.block([[2.0 * bm.T @ bm, zero], [zero, 2.0 * eye]])
-    q = np.concatenate([qp.q, np.zeros(n)])
-    g = np.block([[-bm, -inv * eye], [eye, zero], [-eye, zero], [zero, -eye]])
-    h = np.concatenate([qp.const, qp.hi, -qp.lo, np.zeros(n)])
+    c = qp.const  # Y = c + bm u
+    w = 1.0 / penalty
+    big_p = np.zeros((2 * n, 2 * n))
+    big_p[:n, :n] = (2.0 * (w + 1.0)) * (bm.T @ bm)
+    big_p[:n, n:] = -2.0 * bm.T
+    big_p[n:, :n] = -2.0 * bm
+    big_p[n:, n:] = 2.0 * np.eye(n)
+    q = 2.0 * np.concatenate([(w + 1.0) * (bm.T @ c), -c])
+    g = np.zeros((3 * n, 2 * n))
+    idx = np.arange(n)
+    g[idx, idx] = 1.0
+    g[n + idx, idx] = -1.0
+    g[2 * n + idx, n + idx] = -1.0
+    h = np.concatenate([qp.hi, -qp.lo, np.zeros(n)])
     return big_p, q, g, h
 
 
