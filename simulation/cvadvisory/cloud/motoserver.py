@@ -34,6 +34,7 @@ StartResponse = Callable[..., Any]
 WsgiApp = Callable[[dict[str, Any], StartResponse], Iterable[bytes]]
 
 _SCOPE = re.compile(r"Credential=[^/]+/[^/]+/[^/]+/([^/]+)/")
+_SERIALIZED = ("DynamoDB_", "Kinesis_")
 _PUT_TARGETS = {"Kinesis_20131202.PutRecord", "Kinesis_20131202.PutRecords"}
 
 
@@ -71,6 +72,7 @@ class CountingApp:
         self._lock = threading.Condition()
         self._counts: Counter[str] = Counter()
         self._puts: Counter[str] = Counter()
+        self._backend_lock = threading.Lock()
         self._cpu: dict[str, float] = defaultdict(float)  # CPU s spent in moto, by operation
 
     def __call__(self, environ: dict[str, Any], start_response: StartResponse) -> Iterable[bytes]:
@@ -83,7 +85,14 @@ class CountingApp:
         label = operation_label(environ, body)
         target = environ.get("HTTP_X_AMZ_TARGET", "")
         t0 = time.thread_time()
-        result = self._app(environ, start_response)
+        if target.startswith(_SERIALIZED):
+            # moto's DynamoDB/Kinesis backends are not thread-safe: two concurrent UpdateItem
+            # SETs on one history row (optimizers finishing together) could lose one. AWS
+            # applies item writes atomically, so requests to these backends run one at a time.
+            with self._backend_lock:
+                result = self._app(environ, start_response)
+        else:
+            result = self._app(environ, start_response)
         cpu = time.thread_time() - t0
         with self._lock:
             self._counts[label] += 1
