@@ -274,6 +274,9 @@ Resources:
         AttributeName: ttl
         Enabled: true
 
+  # Advisories are append-only: partition = vehicle, sort = tick (ms of the SPaT), so an older
+  # tick can never replace a newer advisory; readers take the newest tick (Query descending,
+  # Limit 1, or BatchGetItem of the last few ticks). TTL (HistoryTtlS) removes old ticks.
   AdvisoryTable:
     Type: AWS::DynamoDB::Table
     DeletionPolicy: Delete
@@ -283,15 +286,22 @@ Resources:
       AttributeDefinitions:
         - AttributeName: vehicle_id
           AttributeType: S
+        - AttributeName: tick
+          AttributeType: N
       KeySchema:
         - AttributeName: vehicle_id
           KeyType: HASH
+        - AttributeName: tick
+          KeyType: RANGE
       SSESpecification:
         SSEEnabled: true
       TimeToLiveSpecification:
         AttributeName: ttl
         Enabled: true
 
+  # Per signal tick: the assigner's row (sk = 15-digit tick) and one completion row per
+  # optimizer (sk = tick#platoon), each written by its owner alone; one Query (sk BETWEEN)
+  # reads a tick's progress.
   SignalHistoryTable:
     Type: AWS::DynamoDB::Table
     DeletionPolicy: Delete
@@ -301,12 +311,12 @@ Resources:
       AttributeDefinitions:
         - AttributeName: signal_id
           AttributeType: S
-        - AttributeName: tick
-          AttributeType: N
+        - AttributeName: sk
+          AttributeType: S
       KeySchema:
         - AttributeName: signal_id
           KeyType: HASH
-        - AttributeName: tick
+        - AttributeName: sk
           KeyType: RANGE
       SSESpecification:
         SSEEnabled: true

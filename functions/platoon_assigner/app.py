@@ -4,19 +4,21 @@ One shared function serves every signal: each stream's event source mapping feed
 signal is taken from the SPaT record (``signal_id``); its MAP comes from the intersection table.
 
 Per record (paper §3.1): parse -> MAP (cached) -> duplicate check -> Query the MAP's tiles of
-the trajectory table -> ``plan_intersection`` -> leader advisories (never-older conditional
-writes) -> one async optimizer invoke per platoon with followers -> history row.
+the trajectory table -> ``plan_intersection`` -> leader advisories (BatchWriteItem, append-only
+items keyed vehicle+tick) -> one async optimizer invoke per platoon with followers -> the tick's
+history row (one PutItem, written last: its existence marks the tick as assigned).
 
 Error classes (decided per class, so a poison record never blocks the shard):
 - malformed record (bad base64/JSON, SPaT schema), unknown signal (no MAP), corrupt MAP item,
   SPaT that does not fit its MAP: logged rejection + ``RejectedRecords`` metric; the record
   *succeeds* (retrying cannot fix it), so it is not a batch item failure;
-- duplicate (same signal+tick earlier in this batch, or the history row already has
-  ``assigner_done_at``): logged, ``DuplicateRecords``, success;
-- transient AWS errors (botocore errors, throttling, exhausted transaction/unprocessed retries,
+- duplicate (same signal+tick earlier in this batch, or the tick's history row exists):
+  logged, ``DuplicateRecords``, success;
+- transient AWS errors (botocore errors, throttling, exhausted UnprocessedItems retries,
   non-202 invokes): raised -> batch item failure; the mapping retries from that record
   (MaximumRetryAttempts 2, bisect, then the SpatFailureQueue). A retry redoes the whole tick,
-  which is safe: advisories of the same tick overwrite themselves, the history row is an UpdateItem.
+  which is safe: every item of a tick (advisory, history row, completion row) has a key of its
+  own that a rerun rewrites with the same content.
 Environment is read once, when ``Deps`` is first built (cold start).
 """
 
@@ -209,8 +211,6 @@ def _process(record: KinesisStreamRecord, deps: Deps, seen: set[tuple[str, int]]
     count(Metric.CVS, len(plan.matched))
     count(Metric.PLATOONS, len(plan.platoons))
     count(Metric.REJECTED_BSMS, len(plan.rejected) + read.invalid_items)
-    if written.stale_dropped:
-        count(Metric.STALE_ADVISORIES_DROPPED, written.stale_dropped)
     logger.info(
         "tick assigned",
         extra={
@@ -218,7 +218,6 @@ def _process(record: KinesisStreamRecord, deps: Deps, seen: set[tuple[str, int]]
             "platoons": len(plan.platoons),
             "optimizers": len(plan.tasks),
             "leaders_written": written.written,
-            "stale_dropped": written.stale_dropped,
             "rejected_bsms": len(plan.rejected),
             "invalid_items": read.invalid_items,
             "processing_ms": round(elapsed_ms, 2),

@@ -1,14 +1,16 @@
 """PlatoonOptimizer: one PlatoonTask (async invoke payload) -> follower advisories (paper §3.2.3).
 
-Steps: parse the task (Powertools parser) -> ``optimize_platoon`` (cvxopt QP) -> follower
-advisories under the never-older rule -> ``done_<platoon_id>`` on the tick's history row.
+Steps: parse the task (Powertools parser) -> ``optimize_platoon`` (cvxopt QP) -> one
+BatchWriteItem (per 25 items) of the follower advisories (append-only, keyed vehicle+tick) whose
+last call also carries the platoon's completion row in the history table, so the mark exists only
+once every advisory is written. A platoon of <= 24 followers is one DynamoDB call.
 
 Error classes:
 - invalid task (not a PlatoonTask): logged rejection, ``RejectedRecords`` metric, and an error
   payload is *returned*: an async invoke that raised would be retried by Lambda to no avail;
 - transient AWS errors: raised, so Lambda's async retry (MaximumRetryAttempts 1,
   MaximumEventAgeInSeconds 60) and then the OptimizerFailureQueue take over. A retry is safe:
-  same-tick advisories overwrite themselves and ``done_*`` is a plain SET.
+  it rewrites the same advisory and completion items (same keys, same content).
 Environment is read once, when ``Deps`` is first built (cold start).
 """
 
@@ -16,6 +18,7 @@ from __future__ import annotations
 
 import os
 import time
+from collections import Counter
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
@@ -23,7 +26,12 @@ from typing import Any
 from advisory.follower import optimize_platoon
 from advisory.messages import PlatoonTask, SolverStatus
 from advisory_cloud.observability import Metric, count, count_solver_status, logger, metrics
-from advisory_cloud.repositories import AdvisoryRepository, HistoryRepository, dynamodb_client
+from advisory_cloud.repositories import (
+    AdvisoryRepository,
+    HistoryRepository,
+    Put,
+    dynamodb_client,
+)
 from advisory_cloud.settings import Settings
 from aws_lambda_powertools.utilities.parser import parse
 from aws_lambda_powertools.utilities.typing import LambdaContext
@@ -54,16 +62,24 @@ def _optimize(task: PlatoonTask, deps: Deps) -> dict[str, Any]:
     advisories = optimize_platoon(task)
     now = deps.clock()
     ttl = int(now + deps.settings.history_ttl_s)
-    written = deps.advisories.write(advisories, written_at=now, ttl=ttl)
-    deps.history.mark_done(task.signal_id, task.tick, task.platoon_id, deps.clock(), ttl)
+    statuses = dict(Counter(a.status.value for a in advisories))
+
+    def completion() -> list[Put]:
+        # Stamped when the final call is sent, i.e. after every earlier chunk was written.
+        done_at = deps.clock()
+        return [
+            deps.history.completion(
+                task.signal_id, task.tick, task.platoon_id, done_at, statuses, ttl
+            )
+        ]
+
+    written = deps.advisories.write(advisories, written_at=now, ttl=ttl, last=completion)
 
     status = advisories[0].status if advisories else SolverStatus.OPTIMAL
     elapsed_ms = (time.perf_counter() - started) * 1000.0
     count(Metric.PROCESSING_MS, elapsed_ms)
     count(Metric.CVS, len(advisories))
     count_solver_status(status)
-    if written.stale_dropped:
-        count(Metric.STALE_ADVISORIES_DROPPED, written.stale_dropped)
     logger.info(
         "platoon optimized",
         extra={
@@ -71,7 +87,7 @@ def _optimize(task: PlatoonTask, deps: Deps) -> dict[str, Any]:
             "followers": len(task.followers),
             "status": status.value,
             "written": written.written,
-            "stale_dropped": written.stale_dropped,
+            "dynamodb_calls": written.calls,
             "processing_ms": round(elapsed_ms, 2),
         },
     )
@@ -80,7 +96,6 @@ def _optimize(task: PlatoonTask, deps: Deps) -> dict[str, Any]:
         "platoon_id": task.platoon_id,
         "status": status.value,
         "written": written.written,
-        "stale_dropped": written.stale_dropped,
     }
 
 

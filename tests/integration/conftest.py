@@ -129,23 +129,51 @@ class Cloud:
         )
 
     def advisories(self) -> dict[str, dict[str, Any]]:
+        """Every vehicle's newest advisory (what readers get) with its item."""
         from advisory_cloud.models import item_to_advisory
 
         out: dict[str, Any] = {}
+        for item in self.advisory_items():
+            adv = item_to_advisory(item)
+            cur = out.get(adv.vehicle_id)
+            if cur is None or adv.tick > cur["advisory"].tick:
+                out[adv.vehicle_id] = {"advisory": adv, "item": item}
+        return out
+
+    def advisory_items(self) -> list[dict[str, Any]]:
+        """All stored advisory items, every tick (a test-only Scan)."""
+        items: list[dict[str, Any]] = []
         for page in self.ddb.get_paginator("scan").paginate(
             TableName=self.stack.names.advisory_table
         ):
-            for item in page["Items"]:
-                out[item["vehicle_id"]["S"]] = {"advisory": item_to_advisory(item), "item": item}
-        return out
+            items.extend(page["Items"])
+        return items
 
     def history(self, signal_id: str, tick: int) -> dict[str, Any] | None:
+        """The assigner's row of a tick."""
+        from advisory_cloud.models import tick_sort_key
+
         item: dict[str, Any] | None = self.ddb.get_item(
             TableName=self.stack.names.history_table,
-            Key={"signal_id": {"S": signal_id}, "tick": {"N": str(tick)}},
+            Key={"signal_id": {"S": signal_id}, "sk": {"S": tick_sort_key(tick)}},
             ConsistentRead=True,
         ).get("Item")
         return item
+
+    def completions(self, signal_id: str, tick: int) -> dict[str, dict[str, Any]]:
+        """The optimizers' completion rows of a tick, by platoon id."""
+        from advisory_cloud.models import tick_sort_key
+
+        resp = self.ddb.query(
+            TableName=self.stack.names.history_table,
+            KeyConditionExpression="signal_id = :s AND begins_with(sk, :p)",
+            ExpressionAttributeValues={
+                ":s": {"S": signal_id},
+                ":p": {"S": tick_sort_key(tick) + "#"},
+            },
+            ConsistentRead=True,
+        )
+        return {it["platoon_id"]["S"]: it for it in resp["Items"]}
 
 
 def _no_scan(**_: Any) -> None:

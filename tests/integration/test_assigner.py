@@ -9,6 +9,7 @@ from advisory.messages import AdvisoryParams, Role, SPaT
 from advisory.planner import IntersectionPlan, plan_intersection
 from advisory.tiles import tiles_for_map
 from advisory_cloud.models import get_float, get_int
+from advisory_cloud.repositories import AdvisoryRepository
 from conftest import ASSIGNER, Cloud, fx, metric_total, read_event
 
 
@@ -120,10 +121,16 @@ def test_older_tick_never_overwrites_newer_advisory(cloud: Cloud) -> None:
     assert failures(run(cloud, fx.kinesis_event([fx.spat_record(newer, 1)]))) == []
     assert failures(run(cloud, fx.kinesis_event([fx.spat_record(older, 0)]))) == []
 
-    stored = cloud.advisories()
+    # The older tick's write landed (append-only) but readers still get the newer advisory.
     leaders = expected_plan(newer).leader_advisories
-    assert all(stored[a.vehicle_id]["advisory"].tick == newer.tick for a in leaders)
-    assert metric_total("StaleAdvisoriesDropped") == len(expected_plan(older).leader_advisories)
+    old_leaders = {a.vehicle_id: a for a in expected_plan(older).leader_advisories}
+    assert leaders and set(old_leaders) & {a.vehicle_id for a in leaders}
+    ticks = {(i["vehicle_id"]["S"], get_int(i, "tick")) for i in cloud.advisory_items()}
+    assert {(v, a.tick) for v, a in old_leaders.items()} <= ticks
+    repo = AdvisoryRepository(cloud.ddb, cloud.stack.names.advisory_table)
+    for adv in leaders:
+        assert repo.latest(adv.vehicle_id) == adv
+    assert repo.latest("nobody") is None
 
 
 def test_spat_not_fitting_map_and_corrupt_items_are_rejected_not_failed(cloud: Cloud) -> None:

@@ -20,10 +20,11 @@ from advisory_cloud.models import (
 )
 from advisory_cloud.repositories import (
     AdvisoryRepository,
+    AdvisoryWrite,
     IntersectionRepository,
     TrajectoryRepository,
-    TransactionRetriesExhausted,
     UnprocessedItemsError,
+    batch_put,
     batch_write_items,
 )
 from botocore.stub import ANY, Stubber
@@ -179,54 +180,53 @@ def test_trajectory_query_follows_pagination() -> None:
     assert (read.queries, read.invalid_items) == (2, 1)
 
 
-# --- never-older advisory writes -----------------------------------------------------------------
+# --- append-only advisory writes ------------------------------------------------------------------
 
 
-def test_conditional_write_drops_only_the_items_a_newer_advisory_blocks(cloud: Cloud) -> None:
+def test_advisories_append_per_tick_and_readers_get_the_newest(cloud: Cloud) -> None:
     repo = AdvisoryRepository(cloud.ddb, cloud.stack.names.advisory_table)
-    assert repo.write([advisory("a", 2000)], written_at=1.0, ttl=10).written == 1
+    assert repo.write([advisory("a", 2000)], written_at=1.0, ttl=10) == AdvisoryWrite(1, 1)
     result = repo.write([advisory("a", 1000), advisory("b", 1000), advisory("c", 1000)], 2.0, 10)
-    assert (result.written, result.stale_dropped, result.transactions) == (2, 1, 2)
-    same_tick = repo.write([advisory("a", 2000, speed=9.0)], 3.0, 10)  # a retry may rewrite
+    assert (result.written, result.calls) == (3, 1)  # no condition: the older tick is appended
+    same_tick = repo.write([advisory("a", 2000, speed=9.0)], 3.0, 10)  # a retry rewrites its own
     assert same_tick.written == 1
-    stored = {k: v["advisory"] for k, v in cloud.advisories().items()}
-    assert stored["a"].tick == 2000 and stored["a"].speed == 9.0 and stored["b"].tick == 1000
+    assert len(cloud.advisory_items()) == 4
+    assert repo.latest("a") == advisory("a", 2000, speed=9.0)
+    assert repo.latest("b") == advisory("b", 1000)
+    assert repo.latest("zz") is None
 
 
-def test_more_than_100_advisories_go_in_several_transactions(cloud: Cloud) -> None:
+def test_more_than_25_advisories_go_in_several_batch_writes(cloud: Cloud) -> None:
     repo = AdvisoryRepository(cloud.ddb, cloud.stack.names.advisory_table)
-    advs = [advisory(f"v{i}", 1000) for i in range(230)] + [advisory("v0", 900)]
+    advs = [advisory(f"v{i}", 1000) for i in range(60)] + [advisory("v0", 900)]
+    advs += [advisory("v1", 1000, speed=3.0)]  # same key as an earlier one: the last wins
     result = repo.write(advs, written_at=1.0, ttl=10)
-    assert (result.written, result.transactions) == (230, 3)
-    assert len(cloud.advisories()) == 230 and cloud.advisories()["v0"]["advisory"].tick == 1000
+    assert (result.written, result.calls) == (61, 3)
+    assert repo.latest("v0") == advisory("v0", 1000)
+    assert repo.latest("v1") == advisory("v1", 1000, speed=3.0)
 
 
-def _cancel(stub: Stubber, codes: list[str]) -> None:
-    stub.add_client_error(
-        "transact_write_items",
-        service_error_code="TransactionCanceledException",
-        modeled_fields={"CancellationReasons": [{"Code": c} for c in codes]},
-    )
-
-
-def test_transaction_conflicts_are_retried_with_backoff_then_given_up() -> None:
+def test_batch_put_retries_unprocessed_and_sends_last_items_after_the_rest() -> None:
     client = offline_client("dynamodb")
     sleeps: list[float] = []
-    repo = AdvisoryRepository(client, "t", max_attempts=3, sleep=sleeps.append)
+    adv = [("A", {"k": {"S": str(i)}}) for i in range(26)]
+    mark = ("H", {"k": {"S": "done"}})
+    req = [{"PutRequest": {"Item": it}} for _, it in adv]
     with Stubber(client) as stub:
-        _cancel(stub, ["TransactionConflict", "ConditionalCheckFailed"])
-        stub.add_response("transact_write_items", {})
-        result = repo.write([advisory("a", 1), advisory("b", 1)], 1.0, 10)
-    assert (result.written, result.stale_dropped, result.transactions) == (1, 1, 2)
-    assert len(sleeps) == 1
-    with Stubber(client) as stub:
-        for _ in range(3):
-            _cancel(stub, ["TransactionConflict"])
-        with pytest.raises(TransactionRetriesExhausted):
-            repo.write([advisory("a", 1)], 1.0, 10)
+        stub.add_response("batch_write_item", {}, {"RequestItems": {"A": req[:25]}})
+        stub.add_response(  # the final call: last advisory + the mark; the mark is unprocessed
+            "batch_write_item",
+            {"UnprocessedItems": {"H": [{"PutRequest": {"Item": mark[1]}}]}},
+            {"RequestItems": {"A": req[25:], "H": [{"PutRequest": {"Item": mark[1]}}]}},
+        )
+        stub.add_response(
+            "batch_write_item", {}, {"RequestItems": {"H": [{"PutRequest": {"Item": mark[1]}}]}}
+        )
+        calls = batch_put(client, adv, last=lambda: [mark], sleep=sleeps.append)
+    assert calls == 3 and len(sleeps) == 1
 
 
-def test_conditional_write_latency_on_moto(cloud: Cloud, benchmark: Any) -> None:
+def test_batch_write_latency_on_moto(cloud: Cloud, benchmark: Any) -> None:
     """Benchmark (prints figures): one tick's worth of leader advisories, 10 vehicles."""
     repo = AdvisoryRepository(cloud.ddb, cloud.stack.names.advisory_table)
     tick = iter(range(1000, 10**6, 1000))

@@ -7,9 +7,10 @@ from typing import Any
 
 from advisory.follower import optimize_platoon
 from advisory.messages import Advisory, PlatoonTask, Role, SolverStatus
-from advisory_cloud.models import done_attribute, get_float, get_int
-from advisory_cloud.repositories import HistoryRepository, TickRecord
+from advisory_cloud.models import get_float, get_int
+from advisory_cloud.repositories import AdvisoryRepository, HistoryRepository, TickRecord
 from conftest import ASSIGNER, OPTIMIZER, ROOT, Cloud, fx, metric_total, read_event
+from cvadvisory.cloud.client import CloudClient
 
 
 def optimize(cloud: Cloud, event: Any) -> dict[str, Any]:
@@ -20,17 +21,54 @@ def optimize(cloud: Cloud, event: Any) -> dict[str, Any]:
 def test_events_file_task_writes_followers_and_marks_done(cloud: Cloud) -> None:
     event = read_event("optimizer_task.json")
     task = PlatoonTask.model_validate(event)
+    calls: list[str] = []
+    cloud.handler_ddb.meta.events.register(
+        "before-call.dynamodb", lambda model, **_: calls.append(model.name)
+    )
     result = optimize(cloud, event)
 
     assert result["ok"] is True and result["written"] == len(task.followers)
+    assert calls == ["BatchWriteItem"]  # advisories and completion row in one call
     stored = cloud.advisories()
     for adv in optimize_platoon(task):
         assert stored[adv.vehicle_id]["advisory"] == adv
         assert stored[adv.vehicle_id]["advisory"].role is Role.FOLLOWER
-    row = cloud.history(task.signal_id, task.tick)
-    assert row is not None and done_attribute(task.platoon_id) in row
-    assert "assigner_done_at" not in row  # the optimizer only adds its mark
-    assert get_int(row, "ttl") > get_float(row, done_attribute(task.platoon_id))
+    done = cloud.completions(task.signal_id, task.tick)
+    assert list(done) == [task.platoon_id]
+    row = done[task.platoon_id]
+    assert sum(int(v["N"]) for v in row["statuses"]["M"].values()) == len(task.followers)
+    assert get_int(row, "ttl") > get_float(row, "written_at")
+    assert get_float(row, "written_at") >= max(
+        get_float(i, "written_at") for i in cloud.advisory_items()
+    )
+    assert cloud.history(task.signal_id, task.tick) is None  # the assigner's row is its own
+
+
+def test_completion_row_goes_in_the_last_call_after_every_advisory_chunk(cloud: Cloud) -> None:
+    repo = AdvisoryRepository(cloud.handler_ddb, cloud.stack.names.advisory_table)
+    history = HistoryRepository(cloud.handler_ddb, cloud.stack.names.history_table)
+    requests: list[dict[str, int]] = []
+    cloud.handler_ddb.meta.events.register(
+        "provide-client-params.dynamodb.BatchWriteItem",
+        lambda params, **_: requests.append({k: len(v) for k, v in params["RequestItems"].items()}),
+    )
+    task = PlatoonTask.model_validate(read_event("optimizer_task.json"))
+    advs = [
+        a.model_copy(update={"vehicle_id": f"v{i}"})
+        for i, a in enumerate(optimize_platoon(task) * 30)
+    ][:60]
+    seen_at_mark: list[int] = []
+
+    def mark() -> list[Any]:
+        seen_at_mark.append(len(cloud.advisory_items()))
+        return [history.completion("J1", task.tick, "p", 5.0, {"optimal": 60}, 99)]
+
+    result = repo.write(advs, written_at=1.0, ttl=99, last=mark)
+    adv_t, hist_t = cloud.stack.names.advisory_table, cloud.stack.names.history_table
+    assert requests == [{adv_t: 25}, {adv_t: 25}, {adv_t: 10, hist_t: 1}]
+    assert result.written == 60 and result.calls == 3
+    assert seen_at_mark == [50]  # built once the earlier chunks were written
+    assert list(cloud.completions("J1", task.tick)) == ["p"]
 
 
 def test_both_handlers_on_the_exact_events_files_complete_every_tick(cloud: Cloud) -> None:
@@ -46,8 +84,9 @@ def test_both_handlers_on_the_exact_events_files_complete_every_tick(cloud: Clou
     for tick in ticks:
         row = cloud.history("J1", tick)
         assert row is not None and "assigner_done_at" in row
-        done = [k for k in row if k.startswith("done_")]
+        done = cloud.completions("J1", tick)
         assert len(done) == get_int(row, "optimizers_expected")  # the tick is complete
+        assert set(done) == {c.task.platoon_id for c in calls if c.task.tick == tick}
     # Every matched CV of the newest tick holds an advisory of that tick.
     newest = max(ticks)
     stored = cloud.advisories()
@@ -68,7 +107,9 @@ def test_invalid_task_is_rejected_with_an_error_payload(cloud: Cloud) -> None:
     assert metric_total("RejectedRecords") == 2
 
 
-def test_follower_write_respects_never_older_rule(cloud: Cloud) -> None:
+def test_follower_write_of_an_older_tick_leaves_the_newer_advisory_current(
+    cloud: Cloud,
+) -> None:
     task = PlatoonTask.model_validate(read_event("optimizer_task.json"))
     first = task.followers[0].vehicle_id
     newer = Advisory(
@@ -85,14 +126,19 @@ def test_follower_write_respects_never_older_rule(cloud: Cloud) -> None:
     deps = cloud.optimizer_deps()
     deps.advisories.write([newer], written_at=fx.T0, ttl=int(fx.T0) + 60)
     result = optimize(cloud, task.model_dump(mode="json"))
-    assert result["stale_dropped"] == 1 and result["written"] == len(task.followers) - 1
+    assert result["written"] == len(task.followers)  # every write lands: nothing is replaced
     assert cloud.advisories()[first]["advisory"] == newer
-    assert metric_total("StaleAdvisoriesDropped") == 1
+    assert deps.advisories.latest(first) == newer
+    second = task.followers[1].vehicle_id
+    assert deps.advisories.latest(second) == cloud.advisories()[second]["advisory"]
+    assert deps.advisories.latest(second) is not None
+    assert deps.advisories.latest(second).tick == task.tick  # type: ignore[union-attr]
 
 
-def test_optimizer_mark_before_assigner_row_is_not_clobbered(cloud: Cloud) -> None:
+def test_optimizer_rows_and_assigner_row_are_separate_items(cloud: Cloud) -> None:
     history = HistoryRepository(cloud.ddb, cloud.stack.names.history_table)
-    history.mark_done("J1", 5, "p1", done_at=100.0, ttl=1000)
+    table, early = history.completion("J1", 5, "p1", 100.0, {"optimal": 2}, ttl=1000)
+    cloud.ddb.put_item(TableName=table, Item=early)
     history.record_tick(
         TickRecord(
             signal_id="J1",
@@ -106,12 +152,24 @@ def test_optimizer_mark_before_assigner_row_is_not_clobbered(cloud: Cloud) -> No
             ttl=2000,
         )
     )
-    history.mark_done("J1", 5, "p2", done_at=101.0, ttl=3000)
+    _, late = history.completion("J1", 5, "p2", 101.0, {"optimal": 1}, ttl=3000)
+    cloud.ddb.put_item(TableName=table, Item=late)
     row = cloud.history("J1", 5)
-    assert row is not None
-    assert get_float(row, "done_p1") == 100.0 and get_float(row, "done_p2") == 101.0
-    assert get_int(row, "ttl") == 2000  # the optimizer's mark never resets the assigner's ttl
+    assert row is not None and get_int(row, "ttl") == 2000  # no optimizer touches it
+    done = cloud.completions("J1", 5)
+    assert {k: get_float(v, "written_at") for k, v in done.items()} == {"p1": 100.0, "p2": 101.0}
     assert history.assigner_done("J1", 5) and not history.assigner_done("J1", 6)
+
+    # The driver's tick query sees exactly tick 5's rows, not those of tick 50 or 5000.
+    for other in (50, 5000):
+        _, item = history.completion("J1", other, "p3", 200.0, {"optimal": 1}, ttl=3000)
+        cloud.ddb.put_item(TableName=table, Item=item)
+    client = CloudClient(cloud.session, cloud.stack.names)
+    tt = client.wait_for_ticks({"J1": (5, 98.0)}, timeout_s=0.0)["J1"]
+    assert tt.complete and (tt.optimizers_done, tt.optimizers_expected) == (2, 2)
+    assert tt.last_write_at == 101.0 and tt.processing_ms == 3000.0 and tt.cvs == 1
+    pending = client.wait_for_ticks({"J1": (50, 98.0)}, timeout_s=0.0)["J1"]
+    assert not pending.complete and pending.optimizers_done == 1 and pending.last_write_at is None
 
 
 def test_event_files_match_their_generator() -> None:

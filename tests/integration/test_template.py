@@ -152,8 +152,8 @@ def test_materialize_creates_the_resources_as_declared(cloud: Cloud) -> None:
     ddb = cloud.ddb
     keys = {
         names.trajectory_table: [("tile", "HASH"), ("vehicle_id", "RANGE")],
-        names.advisory_table: [("vehicle_id", "HASH")],
-        names.history_table: [("signal_id", "HASH"), ("tick", "RANGE")],
+        names.advisory_table: [("vehicle_id", "HASH"), ("tick", "RANGE")],
+        names.history_table: [("signal_id", "HASH"), ("sk", "RANGE")],
         names.intersection_table: [("signal_id", "HASH")],
     }
     for table, schema in keys.items():

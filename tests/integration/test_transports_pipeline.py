@@ -63,7 +63,8 @@ def test_spat_put_runs_assigner_and_optimizers_and_advisories_are_readable(
         == cloud.service.counts["lambda:Invoke:Event"]
     )
     calls = cloud.api_counts()
-    assert calls["kinesis:GetRecords"] > 0 and calls["dynamodb:TransactWriteItems"] > 0
+    assert calls["kinesis:GetRecords"] > 0 and calls["dynamodb:BatchWriteItem"] > 0
+    assert "dynamodb:TransactWriteItems" not in calls and "dynamodb:UpdateItem" not in calls
 
 
 def test_history_rows_give_processing_time(

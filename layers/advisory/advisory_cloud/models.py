@@ -94,7 +94,7 @@ def item_to_bsm(item: Mapping[str, AttributeValue]) -> BSM:
     )
 
 
-# --- AdvisoryTable: vehicle_id (S) --------------------------------------------------------------
+# --- AdvisoryTable: vehicle_id (S) + tick (N) ---------------------------------------------------
 
 
 def advisory_to_item(advisory: Advisory, written_at: float, ttl: int) -> Item:
@@ -162,12 +162,29 @@ def cap_speed_limits(imap: IntersectionMap, cap: float | None) -> IntersectionMa
     return imap.model_copy(update={"approaches": approaches})
 
 
-# --- SignalHistoryTable: signal_id (S) + tick (N) ------------------------------------------------
+# --- SignalHistoryTable: signal_id (S) + sk (S) -------------------------------------------------
+# One tick = the assigner's row (sk = zero-padded tick) + one completion row per optimizer
+# (sk = tick#platoon): every writer owns its item, so no two writes ever touch the same one.
+
+TICK_SK_DIGITS = 15  # epoch ms has 13 digits: lexicographic order == numeric order
 
 
-def done_attribute(platoon_id: str) -> str:
-    """Name of the attribute an optimizer sets when its platoon's advisories are written."""
-    return f"done_{platoon_id}"
+def tick_sort_key(tick: int) -> str:
+    """Sort key of the assigner's row of a tick."""
+    if tick < 0:
+        raise ValueError(f"negative tick {tick}")
+    return f"{tick:0{TICK_SK_DIGITS}d}"
+
+
+def completion_sort_key(tick: int, platoon_id: str) -> str:
+    """Sort key of an optimizer's completion row (sorts right after its tick's row)."""
+    return f"{tick_sort_key(tick)}#{platoon_id}"
+
+
+def tick_sort_key_range(tick: int) -> tuple[str, str]:
+    """BETWEEN bounds that select a tick's row and all its completion rows, nothing else."""
+    a = tick_sort_key(tick)
+    return a, a + "#\uffff"
 
 
 def distances_value(distances: Mapping[str, float]) -> AttributeValue:

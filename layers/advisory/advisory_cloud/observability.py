@@ -26,7 +26,6 @@ class Metric(StrEnum):
     REJECTED_RECORDS = "RejectedRecords"  # malformed Kinesis records / invalid tasks
     REJECTED_BSMS = "RejectedBSMs"  # stale/unmatched BSMs and invalid stored trajectory items
     DUPLICATE_RECORDS = "DuplicateRecords"
-    STALE_ADVISORIES_DROPPED = "StaleAdvisoriesDropped"  # never-older rule kept a newer item
 
 
 _UNITS: dict[Metric, MetricUnit] = {Metric.PROCESSING_MS: MetricUnit.Milliseconds}

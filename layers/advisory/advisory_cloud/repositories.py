@@ -18,7 +18,6 @@ from typing import TYPE_CHECKING, Any, cast
 import boto3
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase
 from botocore.config import Config
-from botocore.exceptions import ClientError
 from pydantic import ValidationError
 
 from .models import (
@@ -26,13 +25,15 @@ from .models import (
     advisory_to_item,
     bsm_to_item,
     cap_speed_limits,
+    completion_sort_key,
     distances_value,
-    done_attribute,
     intersection_to_item,
+    item_to_advisory,
     item_to_bsm,
     item_to_intersection,
     num,
     s,
+    tick_sort_key,
 )
 
 if TYPE_CHECKING:
@@ -42,19 +43,11 @@ else:
 
 Clock = Callable[[], float]
 
-TRANSACT_MAX_ITEMS = 100  # TransactWriteItems limit
 BATCH_WRITE_MAX_ITEMS = 25  # BatchWriteItem limit
-
-# Never-older rule: an advisory replaces the stored one only if its tick is not older.
-NEVER_OLDER = "attribute_not_exists(vehicle_id) OR #tick <= :tick"
 
 
 class UnprocessedItemsError(RuntimeError):
     """BatchWriteItem still returned UnprocessedItems after the bounded retries."""
-
-
-class TransactionRetriesExhausted(RuntimeError):
-    """TransactWriteItems kept being cancelled for reasons other than the never-older rule."""
 
 
 def _backoff(attempt: int, base_s: float, cap_s: float) -> float:
@@ -118,6 +111,60 @@ class TrajectoryRepository:
         )
 
 
+Put = tuple[str, Item]  # (table name, item) of one PutRequest
+
+
+def batch_put(
+    client: DynamoDBClient,
+    puts: Sequence[Put],
+    *,
+    last: Callable[[], Sequence[Put]] | None = None,
+    max_attempts: int = 8,
+    base_delay_s: float = 0.02,
+    max_delay_s: float = 1.0,
+    sleep: Callable[[float], None] = time.sleep,
+) -> int:
+    """PutRequest every item in BatchWriteItem calls of <= 25 (tables may be mixed), in order,
+    retrying UnprocessedItems with backoff.
+
+    ``last`` builds items that go in the final call, so they are written only once every
+    earlier chunk succeeded (a completion mark after its advisories); it is called just before
+    that call is sent. Returns the number of calls made; raises ``UnprocessedItemsError`` when
+    items are still unprocessed after ``max_attempts`` calls for one chunk. The caller must not
+    pass two items with the same key (BatchWriteItem rejects them).
+    """
+    calls = 0
+
+    def send(chunk: Sequence[Put]) -> None:
+        nonlocal calls
+        request: dict[str, list[Any]] = {}
+        for table, item in chunk:
+            request.setdefault(table, []).append({"PutRequest": {"Item": item}})
+        for attempt in range(max_attempts):
+            response = client.batch_write_item(RequestItems=cast(Any, request))
+            calls += 1
+            request = dict(response.get("UnprocessedItems") or {})
+            if not request:
+                return
+            if attempt + 1 < max_attempts:
+                sleep(_backoff(attempt, base_delay_s, max_delay_s))
+        left = sum(len(v) for v in request.values())
+        raise UnprocessedItemsError(f"{left} items of {sorted(request)} still unprocessed")
+
+    size = BATCH_WRITE_MAX_ITEMS
+    chunks = [list(puts[i : i + size]) for i in range(0, len(puts), size)]
+    final = chunks.pop() if chunks else []
+    for chunk in chunks:
+        send(chunk)
+    tail = list(last()) if last is not None else []
+    if len(final) + len(tail) > size:  # the final items ride alone, after the rest
+        send(final)
+        final = []
+    for start in range(0, len(final) + len(tail), size):
+        send((final + tail)[start : start + size])
+    return calls
+
+
 def batch_write_items(
     client: DynamoDBClient,
     table: str,
@@ -129,7 +176,7 @@ def batch_write_items(
     max_delay_s: float = 1.0,
     sleep: Callable[[float], None] = time.sleep,
 ) -> int:
-    """PutRequest every item in BatchWriteItem calls of 25, retrying UnprocessedItems.
+    """PutRequest every item of one table in BatchWriteItem calls of 25 (``batch_put``).
 
     Items with the same key are collapsed to the last one (BatchWriteItem rejects duplicate keys
     in one request). Returns the number of items written; raises ``UnprocessedItemsError`` when
@@ -139,21 +186,15 @@ def batch_write_items(
     for item in items:
         key = tuple(str(item[k]) for k in key_names)
         unique[key] = item
-    todo = list(unique.values())
-    for start in range(0, len(todo), BATCH_WRITE_MAX_ITEMS):
-        chunk = todo[start : start + BATCH_WRITE_MAX_ITEMS]
-        request: dict[str, Any] = {table: [{"PutRequest": {"Item": it}} for it in chunk]}
-        for attempt in range(max_attempts):
-            response = client.batch_write_item(RequestItems=request)
-            request = dict(response.get("UnprocessedItems") or {})
-            if not request:
-                break
-            if attempt + 1 < max_attempts:
-                sleep(_backoff(attempt, base_delay_s, max_delay_s))
-        else:
-            left = sum(len(v) for v in request.values())
-            raise UnprocessedItemsError(f"{left} items of {table} still unprocessed")
-    return len(todo)
+    batch_put(
+        client,
+        [(table, it) for it in unique.values()],
+        max_attempts=max_attempts,
+        base_delay_s=base_delay_s,
+        max_delay_s=max_delay_s,
+        sleep=sleep,
+    )
+    return len(unique)
 
 
 def put_trajectories(
@@ -228,19 +269,19 @@ class IntersectionRepository:
 @dataclass(frozen=True)
 class AdvisoryWrite:
     written: int
-    stale_dropped: int  # a newer advisory was already stored (never-older rule)
-    transactions: int  # TransactWriteItems calls made, retries included
+    calls: int  # BatchWriteItem calls made, retries included
 
 
 class AdvisoryRepository:
-    """Conditional advisory writes: an older tick never overwrites a newer advisory."""
+    """Append-only advisories keyed (vehicle_id, tick): a write never replaces another tick's
+    item, so an older tick cannot hide a newer advisory; readers take the newest tick."""
 
     def __init__(
         self,
         client: DynamoDBClient,
         table: str,
         *,
-        max_attempts: int = 5,
+        max_attempts: int = 8,
         base_delay_s: float = 0.02,
         max_delay_s: float = 0.5,
         sleep: Callable[[float], None] = time.sleep,
@@ -252,74 +293,46 @@ class AdvisoryRepository:
         self._cap = max_delay_s
         self._sleep = sleep
 
-    def _put(self, item: Item) -> dict[str, Any]:
-        return {
-            "Put": {
-                "TableName": self._table,
-                "Item": item,
-                "ConditionExpression": NEVER_OLDER,
-                "ExpressionAttributeNames": {"#tick": "tick"},
-                "ExpressionAttributeValues": {":tick": item["tick"]},
-            }
-        }
+    @property
+    def table(self) -> str:
+        return self._table
 
-    def _write_chunk(self, items: list[Item]) -> AdvisoryWrite:
-        pending = items
-        stale = 0
-        calls = 0
-        for attempt in range(self._max_attempts):
-            if not pending:
-                break
-            calls += 1
-            try:
-                self._client.transact_write_items(
-                    TransactItems=cast(Any, [self._put(it) for it in pending])
-                )
-                return AdvisoryWrite(len(pending), stale, calls)
-            except ClientError as err:
-                if err.response.get("Error", {}).get("Code") != "TransactionCanceledException":
-                    raise
-                reasons = cast(list[dict[str, Any]], err.response.get("CancellationReasons", []))
-                if len(reasons) != len(pending):
-                    raise
-                codes = [str(r.get("Code", "None")) for r in reasons]
-                keep = [
-                    it
-                    for it, c in zip(pending, codes, strict=True)
-                    if c != "ConditionalCheckFailed"
-                ]
-                stale += len(pending) - len(keep)
-                pending = keep
-                # Items cancelled only because a sibling failed its condition ("None") are
-                # resent at once; conflicts/throttling get a backoff first.
-                if any(c not in ("None", "ConditionalCheckFailed") for c in codes):
-                    self._sleep(_backoff(attempt, self._base, self._cap))
-        if pending:
-            raise TransactionRetriesExhausted(
-                f"{len(pending)} advisories of {self._table} not written after {calls} attempts"
-            )
-        return AdvisoryWrite(0, stale, calls)
-
-    def write(self, advisories: Sequence[Advisory], written_at: float, ttl: int) -> AdvisoryWrite:
-        """Write the advisories in transactions of <= 100 items."""
-        newest: dict[str, Advisory] = {}
-        for adv in advisories:  # one operation per item and transaction: keep the newest tick
-            cur = newest.get(adv.vehicle_id)
-            if cur is None or adv.tick >= cur.tick:
-                newest[adv.vehicle_id] = adv
-        items = [advisory_to_item(a, written_at, ttl) for a in newest.values()]
-        chunks = [
-            items[i : i + TRANSACT_MAX_ITEMS] for i in range(0, len(items), TRANSACT_MAX_ITEMS)
-        ]
-        # Sequential on purpose: > 100 advisories per tick is rare (50 CVs per module), and
-        # moto's TransactWriteItems deep-copies the table unlocked, so concurrent transactions
-        # on one table crash it ("dictionary changed size during iteration").
-        results = [self._write_chunk(c) for c in chunks]
-        return AdvisoryWrite(
-            written=sum(r.written for r in results),
-            stale_dropped=sum(r.stale_dropped for r in results),
-            transactions=sum(r.transactions for r in results),
+    def write(
+        self,
+        advisories: Sequence[Advisory],
+        written_at: float,
+        ttl: int,
+        *,
+        last: Callable[[], Sequence[Put]] | None = None,
+    ) -> AdvisoryWrite:
+        """BatchWriteItem the advisories (chunks of 25); ``last`` as in ``batch_put``."""
+        unique: dict[tuple[str, int], Advisory] = {}
+        for adv in advisories:  # one key per request: a repeated (vehicle, tick) keeps the last
+            unique[(adv.vehicle_id, adv.tick)] = adv
+        puts = [(self._table, advisory_to_item(a, written_at, ttl)) for a in unique.values()]
+        calls = batch_put(
+            self._client,
+            puts,
+            last=last,
+            max_attempts=self._max_attempts,
+            base_delay_s=self._base,
+            max_delay_s=self._cap,
+            sleep=self._sleep,
         )
+        return AdvisoryWrite(written=len(puts), calls=calls)
+
+    def latest(self, vehicle_id: str) -> Advisory | None:
+        """The vehicle's newest advisory (one Query, newest tick first, Limit 1)."""
+        response = self._client.query(
+            TableName=self._table,
+            KeyConditionExpression="vehicle_id = :v",
+            ExpressionAttributeValues={":v": s(vehicle_id)},
+            ScanIndexForward=False,
+            Limit=1,
+            ConsistentRead=True,
+        )
+        items = response.get("Items", [])
+        return item_to_advisory(cast(Item, items[0])) if items else None
 
 
 # --- signal history -------------------------------------------------------------------------
@@ -327,7 +340,7 @@ class AdvisoryRepository:
 
 @dataclass(frozen=True)
 class TickRecord:
-    """The assigner's part of a history row (the optimizers add their ``done_*``)."""
+    """The assigner's row of a tick (each optimizer writes its own completion row)."""
 
     signal_id: str
     tick: int
@@ -345,53 +358,53 @@ class HistoryRepository:
         self._client = client
         self._table = table
 
-    def _key(self, signal_id: str, tick: int) -> dict[str, Any]:
-        return {"signal_id": s(signal_id), "tick": num(tick)}
-
     def assigner_done(self, signal_id: str, tick: int) -> bool:
         """Whether an assigner already completed this tick (one consistent GetItem)."""
         response = self._client.get_item(
             TableName=self._table,
-            Key=self._key(signal_id, tick),
+            Key={"signal_id": s(signal_id), "sk": s(tick_sort_key(tick))},
             ConsistentRead=True,
             ProjectionExpression="assigner_done_at",
         )
         return "assigner_done_at" in response.get("Item", {})
 
     def record_tick(self, rec: TickRecord) -> None:
-        """UpdateItem SET of the assigner's attributes: ``done_*`` of optimizers that finished
-        first are left alone (a PutItem would clobber them)."""
-        self._client.update_item(
-            TableName=self._table,
-            Key=self._key(rec.signal_id, rec.tick),
-            UpdateExpression=(
-                "SET spat_timestamp = :ts, distances = :d, platoons = :p,"
-                " optimizers_expected = :oe, leaders_written_at = :lw,"
-                " assigner_done_at = :ad, #ttl = :ttl"
-            ),
-            ExpressionAttributeNames={"#ttl": "ttl"},
-            ExpressionAttributeValues={
-                ":ts": num(rec.spat_timestamp),
-                ":d": distances_value(rec.distances),
-                ":p": num(rec.platoons),
-                ":oe": num(rec.optimizers_expected),
-                ":lw": num(rec.leaders_written_at),
-                ":ad": num(rec.assigner_done_at),
-                ":ttl": num(rec.ttl),
-            },
-        )
+        """PutItem of the assigner's row, after its invokes: its existence means 'assigned'."""
+        item: Item = {
+            "signal_id": s(rec.signal_id),
+            "sk": s(tick_sort_key(rec.tick)),
+            "tick": num(rec.tick),
+            "spat_timestamp": num(rec.spat_timestamp),
+            "distances": distances_value(rec.distances),
+            "platoons": num(rec.platoons),
+            "optimizers_expected": num(rec.optimizers_expected),
+            "leaders_written_at": num(rec.leaders_written_at),
+            "assigner_done_at": num(rec.assigner_done_at),
+            "ttl": num(rec.ttl),
+        }
+        self._client.put_item(TableName=self._table, Item=cast(Any, item))
 
-    def mark_done(
-        self, signal_id: str, tick: int, platoon_id: str, done_at: float, ttl: int
-    ) -> None:
-        """An optimizer's completion mark; may land before the assigner's row exists."""
-        self._client.update_item(
-            TableName=self._table,
-            Key=self._key(signal_id, tick),
-            UpdateExpression="SET #done = :now, #ttl = if_not_exists(#ttl, :ttl)",
-            ExpressionAttributeNames={"#done": done_attribute(platoon_id), "#ttl": "ttl"},
-            ExpressionAttributeValues={":now": num(done_at), ":ttl": num(ttl)},
-        )
+    def completion(
+        self,
+        signal_id: str,
+        tick: int,
+        platoon_id: str,
+        written_at: float,
+        statuses: Mapping[str, int],
+        ttl: int,
+    ) -> Put:
+        """An optimizer's completion row (a PutRequest for ``batch_put``), status counts in
+        ``statuses`` (solver status -> advisories)."""
+        item: Item = {
+            "signal_id": s(signal_id),
+            "sk": s(completion_sort_key(tick, platoon_id)),
+            "tick": num(tick),
+            "platoon_id": s(platoon_id),
+            "written_at": num(written_at),
+            "statuses": {"M": {k: num(v) for k, v in statuses.items()}},
+            "ttl": num(ttl),
+        }
+        return self._table, item
 
 
 def dynamodb_client(region: str | None = None) -> DynamoDBClient:

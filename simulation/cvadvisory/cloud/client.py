@@ -1,21 +1,29 @@
 """CloudClient: the driver's CloudSession on every transport (boto3 calls only).
 
 It is a client of the cloud like a CV or an RSU would be: BSMs go to the trajectory table, SPaT
-to the signal's Kinesis stream, advisories are read back with BatchGetItem and the cloud-side
-timing of each tick from the signal history table. The item mappings are the adapters' pure
+to the signal's Kinesis stream, advisories are read back with BatchGetItem (keys = vehicle x the
+last SPaT ticks this client published; the newest found wins) and the cloud-side timing of each
+tick with one Query of the signal history table per signal. The item mappings are the adapters' pure
 mappers (advisory_cloud.models), so the driver and the handlers agree on the items.
 """
 
 from __future__ import annotations
 
 import time
-from collections.abc import Callable, Mapping, Sequence
+from collections import deque
+from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 import boto3
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, SPaT
-from advisory_cloud.models import bsm_to_item, intersection_to_item, item_to_advisory
-from advisory_cloud.repositories import batch_write_items
+from advisory_cloud.models import (
+    bsm_to_item,
+    intersection_to_item,
+    item_to_advisory,
+    tick_sort_key,
+    tick_sort_key_range,
+)
+from advisory_cloud.repositories import AdvisoryRepository, batch_write_items
 from botocore.config import Config
 
 from .api import ResourceNames, TickTiming, Timed
@@ -28,30 +36,39 @@ else:
     KinesisClient = Any
 
 BATCH_GET_MAX_KEYS = 100  # BatchGetItem limit
-DONE_PREFIX = "done_"
+# SPaT ticks per signal whose advisories get_advisories looks for: covers the advisory validity
+# (3 s at 1 Hz) so a CV not matched in the newest tick still gets its previous advisory.
+ADVISORY_TICKS = 3
 
 
 def tick_timing(
-    signal_id: str, tick: int, put_at: float, item: Mapping[str, Any] | None
+    signal_id: str, tick: int, put_at: float, items: Iterable[Mapping[str, Any]]
 ) -> TickTiming:
-    """TickTiming of one history row (low-level item; None = no row yet)."""
-    if item is None:
-        return TickTiming(signal_id, tick, put_at, False, None, 0, 0, 0, 0)
+    """TickTiming of one tick from its history items (the assigner's row + completion rows)."""
+    head = tick_sort_key(tick)
+    row: Mapping[str, Any] | None = None
+    done: list[float] = []
+    for item in items:
+        sk = item["sk"]["S"]
+        if sk == head:
+            row = item
+        elif sk.startswith(head + "#") and "N" in item.get("written_at", {}):
+            done.append(float(item["written_at"]["N"]))
+    if row is None:
+        return TickTiming(signal_id, tick, put_at, False, None, 0, 0, len(done), 0)
 
     def n(name: str) -> float | None:
-        v = item.get(name)
+        v = row.get(name) if row is not None else None
         return float(v["N"]) if v and "N" in v else None
 
-    done = [float(v["N"]) for k, v in item.items() if k.startswith(DONE_PREFIX) and "N" in v]
     expected = int(n("optimizers_expected") or 0)
-    assigner_done = n("assigner_done_at") is not None
     writes = [t for t in [n("leaders_written_at"), *done] if t is not None]
-    distances = item.get("distances", {}).get("M", {})
+    distances = row.get("distances", {}).get("M", {})
     return TickTiming(
         signal_id=signal_id,
         tick=tick,
         spat_put_at=put_at,
-        complete=assigner_done and len(done) == expected,
+        complete=n("assigner_done_at") is not None and len(done) == expected,
         last_write_at=max(writes) if writes else None,
         platoons=int(n("platoons") or 0),
         optimizers_expected=expected,
@@ -92,6 +109,8 @@ class CloudClient:
         self._poll = poll_interval_s
         self._after_put = after_put_spat
         self._on_close = on_close
+        self._recent: dict[str, deque[int]] = {}  # signal -> last SPaT ticks put, newest last
+        self._advisories = AdvisoryRepository(self._ddb, names.advisory_table)
 
     def load_intersections(
         self, maps: Sequence[IntersectionMap], plans: Mapping[str, Sequence[PlanPhase]]
@@ -117,43 +136,70 @@ class CloudClient:
         )
         put_at = time.time()
         elapsed = time.perf_counter() - t0
+        recent = self._recent.setdefault(spat.signal_id, deque(maxlen=ADVISORY_TICKS))
+        if spat.tick not in recent:
+            recent.append(spat.tick)
         if self._after_put is not None:
             self._after_put(spat.signal_id)
         return Timed(put_at, elapsed)
 
+    def recent_ticks(self) -> list[int]:
+        """The distinct SPaT ticks of the last ``ADVISORY_TICKS`` puts per signal, newest first."""
+        return sorted({t for ticks in self._recent.values() for t in ticks}, reverse=True)
+
     def get_advisories(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, Advisory]]:
+        """Newest advisory per vehicle among the recent ticks (BatchGetItem of vehicle x tick).
+
+        Before this client put any SPaT there is no tick to look for: one Query per vehicle.
+        """
         t0 = time.perf_counter()
         table = self.names.advisory_table
         unique = list(dict.fromkeys(vehicle_ids))
+        ticks = self.recent_ticks()
         out: dict[str, Advisory] = {}
-        for start in range(0, len(unique), BATCH_GET_MAX_KEYS):
-            keys = [{"vehicle_id": {"S": v}} for v in unique[start : start + BATCH_GET_MAX_KEYS]]
-            request: dict[str, Any] = {table: {"Keys": keys, "ConsistentRead": True}}
-            for attempt in range(10):
-                resp = self._ddb.batch_get_item(RequestItems=request)
-                for item in resp.get("Responses", {}).get(table, []):
-                    adv = item_to_advisory(cast(Any, item))
-                    out[adv.vehicle_id] = adv
-                request = dict(resp.get("UnprocessedKeys") or {})
-                if not request:
-                    break
-                time.sleep(min(0.5, 0.01 * 2**attempt))
-        return Timed(out, time.perf_counter() - t0)
-
-    def _history_rows(self, ticks: Mapping[str, tuple[int, float]]) -> dict[str, Any]:
-        table = self.names.history_table
-        keys = [{"signal_id": {"S": s}, "tick": {"N": str(t)}} for s, (t, _) in ticks.items()]
-        rows: dict[str, Any] = {}
+        if not ticks:
+            for vid in unique:
+                adv = self._advisories.latest(vid)
+                if adv is not None:
+                    out[vid] = adv
+            return Timed(out, time.perf_counter() - t0)
+        keys = [{"vehicle_id": {"S": v}, "tick": {"N": str(t)}} for v in unique for t in ticks]
         for start in range(0, len(keys), BATCH_GET_MAX_KEYS):
             request: dict[str, Any] = {
                 table: {"Keys": keys[start : start + BATCH_GET_MAX_KEYS], "ConsistentRead": True}
             }
-            while request:
+            for attempt in range(10):
                 resp = self._ddb.batch_get_item(RequestItems=request)
                 for item in resp.get("Responses", {}).get(table, []):
-                    rows[item["signal_id"]["S"]] = item  # type: ignore[index]
+                    adv = item_to_advisory(cast(Any, item))
+                    cur = out.get(adv.vehicle_id)
+                    if cur is None or adv.tick > cur.tick:
+                        out[adv.vehicle_id] = adv
                 request = dict(resp.get("UnprocessedKeys") or {})
-        return rows
+                if not request:
+                    break
+                time.sleep(min(0.5, 0.01 * 2**attempt))
+            else:
+                raise RuntimeError(f"BatchGetItem of {table} left keys unprocessed")
+        return Timed(out, time.perf_counter() - t0)
+
+    def _tick_items(self, signal_id: str, tick: int) -> list[dict[str, Any]]:
+        """The tick's history items: its row and completion rows (one Query, paginated)."""
+        lo, hi = tick_sort_key_range(tick)
+        kwargs: dict[str, Any] = {
+            "TableName": self.names.history_table,
+            "KeyConditionExpression": "signal_id = :s AND sk BETWEEN :a AND :b",
+            "ExpressionAttributeValues": {":s": {"S": signal_id}, ":a": {"S": lo}, ":b": {"S": hi}},
+            "ConsistentRead": True,
+        }
+        items: list[dict[str, Any]] = []
+        while True:
+            page = self._ddb.query(**kwargs)
+            items.extend(cast(list[dict[str, Any]], page.get("Items", [])))
+            last = page.get("LastEvaluatedKey")
+            if not last:
+                return items
+            kwargs["ExclusiveStartKey"] = last
 
     def wait_for_ticks(
         self, ticks: Mapping[str, tuple[int, float]], timeout_s: float
@@ -162,13 +208,8 @@ class CloudClient:
         pending = dict(ticks)
         out: dict[str, TickTiming] = {}
         while True:
-            rows = self._history_rows(pending) if pending else {}
             for sid, (tick, put_at) in list(pending.items()):
-                row = rows.get(sid)
-                # The row of another tick of the same signal is not this one.
-                if row is not None and int(row["tick"]["N"]) != tick:
-                    row = None
-                timing = tick_timing(sid, tick, put_at, row)
+                timing = tick_timing(sid, tick, put_at, self._tick_items(sid, tick))
                 out[sid] = timing
                 if timing.complete:
                     del pending[sid]
