@@ -199,6 +199,7 @@ def _process(record: KinesisStreamRecord, deps: Deps, seen: set[tuple[str, int]]
             distances=plan.distances(),
             platoons=len(plan.platoons),
             optimizers_expected=len(plan.tasks),
+            optimizer_platoons=tuple(task.platoon_id for task in plan.tasks),
             leaders_written_at=leaders_written_at,
             assigner_done_at=deps.clock(),
             ttl=ttl,

@@ -31,6 +31,7 @@ def assert_tick_recorded(cloud: Cloud, plan: IntersectionPlan) -> dict[str, Any]
     assert row is not None
     assert get_int(row, "platoons") == len(plan.platoons)
     assert get_int(row, "optimizers_expected") == len(plan.tasks)
+    assert [v["S"] for v in row["optimizer_platoons"]["L"]] == [t.platoon_id for t in plan.tasks]
     distances = {k: float(v["N"]) for k, v in row["distances"]["M"].items()}
     assert distances == pytest.approx(plan.distances())
     assert get_float(row, "spat_timestamp") == plan.tick / 1000.0

@@ -150,6 +150,7 @@ def test_optimizer_rows_and_assigner_row_are_separate_items(cloud: Cloud) -> Non
             leaders_written_at=99.0,
             assigner_done_at=99.5,
             ttl=2000,
+            optimizer_platoons=("p1", "p2"),
         )
     )
     _, late = history.completion("J1", 5, "p2", 101.0, {"optimal": 1}, ttl=3000)
@@ -160,16 +161,17 @@ def test_optimizer_rows_and_assigner_row_are_separate_items(cloud: Cloud) -> Non
     assert {k: get_float(v, "written_at") for k, v in done.items()} == {"p1": 100.0, "p2": 101.0}
     assert history.assigner_done("J1", 5) and not history.assigner_done("J1", 6)
 
-    # The driver's tick query sees exactly tick 5's rows, not those of tick 50 or 5000.
-    for other in (50, 5000):
-        _, item = history.completion("J1", other, "p3", 200.0, {"optimal": 1}, ttl=3000)
+    # The driver reads the tick's row and the completions it lists: not tick 50's rows, nor
+    # the mark of a platoon the row does not list (an earlier attempt of the tick).
+    for other, platoon in ((50, "p1"), (5, "p9")):
+        _, item = history.completion("J1", other, platoon, 200.0, {"optimal": 1}, ttl=3000)
         cloud.ddb.put_item(TableName=table, Item=item)
     client = CloudClient(cloud.session, cloud.stack.names)
     tt = client.wait_for_ticks({"J1": (5, 98.0)}, timeout_s=0.0)["J1"]
     assert tt.complete and (tt.optimizers_done, tt.optimizers_expected) == (2, 2)
     assert tt.last_write_at == 101.0 and tt.processing_ms == 3000.0 and tt.cvs == 1
     pending = client.wait_for_ticks({"J1": (50, 98.0)}, timeout_s=0.0)["J1"]
-    assert not pending.complete and pending.optimizers_done == 1 and pending.last_write_at is None
+    assert not pending.complete and pending.optimizers_done == 0 and pending.last_write_at is None
 
 
 def test_event_files_match_their_generator() -> None:

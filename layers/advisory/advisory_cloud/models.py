@@ -181,11 +181,5 @@ def completion_sort_key(tick: int, platoon_id: str) -> str:
     return f"{tick_sort_key(tick)}#{platoon_id}"
 
 
-def tick_sort_key_range(tick: int) -> tuple[str, str]:
-    """BETWEEN bounds that select a tick's row and all its completion rows, nothing else."""
-    a = tick_sort_key(tick)
-    return a, a + "#\uffff"
-
-
 def distances_value(distances: Mapping[str, float]) -> AttributeValue:
     return {"M": {vid: num(d) for vid, d in distances.items()}}

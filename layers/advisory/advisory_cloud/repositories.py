@@ -351,6 +351,9 @@ class TickRecord:
     leaders_written_at: float
     assigner_done_at: float
     ttl: int
+    # Platoon ids of the optimizers invoked: a reader derives the completion rows' keys from
+    # them and reads the tick with GetItem/BatchGetItem instead of a Query.
+    optimizer_platoons: tuple[str, ...] = ()
 
 
 class HistoryRepository:
@@ -378,6 +381,7 @@ class HistoryRepository:
             "distances": distances_value(rec.distances),
             "platoons": num(rec.platoons),
             "optimizers_expected": num(rec.optimizers_expected),
+            "optimizer_platoons": {"L": [s(p) for p in rec.optimizer_platoons]},
             "leaders_written_at": num(rec.leaders_written_at),
             "assigner_done_at": num(rec.assigner_done_at),
             "ttl": num(rec.ttl),

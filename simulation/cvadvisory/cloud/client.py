@@ -3,8 +3,9 @@
 It is a client of the cloud like a CV or an RSU would be: BSMs go to the trajectory table, SPaT
 to the signal's Kinesis stream, advisories are read back with BatchGetItem (keys = vehicle x the
 last SPaT ticks this client published; the newest found wins) and the cloud-side timing of each
-tick with one Query of the signal history table per signal. The item mappings are the adapters' pure
-mappers (advisory_cloud.models), so the driver and the handlers agree on the items.
+tick from the signal history table (BatchGetItem of the tick's row and its completion rows).
+The item mappings are the adapters' pure mappers (advisory_cloud.models), so the driver and the
+handlers agree on the items.
 """
 
 from __future__ import annotations
@@ -18,10 +19,10 @@ import boto3
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, SPaT
 from advisory_cloud.models import (
     bsm_to_item,
+    completion_sort_key,
     intersection_to_item,
     item_to_advisory,
     tick_sort_key,
-    tick_sort_key_range,
 )
 from advisory_cloud.repositories import AdvisoryRepository, batch_write_items
 from botocore.config import Config
@@ -41,21 +42,31 @@ BATCH_GET_MAX_KEYS = 100  # BatchGetItem limit
 ADVISORY_TICKS = 3
 
 
+def optimizer_platoons(row: Mapping[str, Any]) -> list[str]:
+    """Platoon ids of the optimizers an assigner row lists."""
+    return [str(v["S"]) for v in row.get("optimizer_platoons", {}).get("L", [])]
+
+
 def tick_timing(
     signal_id: str, tick: int, put_at: float, items: Iterable[Mapping[str, Any]]
 ) -> TickTiming:
-    """TickTiming of one tick from its history items (the assigner's row + completion rows)."""
+    """TickTiming of one tick from its history items (the assigner's row + completion rows).
+
+    Completion rows count only if the row lists their platoon (a rerun of the tick with other
+    platoons must not count the first run's marks)."""
     head = tick_sort_key(tick)
     row: Mapping[str, Any] | None = None
-    done: list[float] = []
+    marks: dict[str, float] = {}
     for item in items:
         sk = item["sk"]["S"]
         if sk == head:
             row = item
         elif sk.startswith(head + "#") and "N" in item.get("written_at", {}):
-            done.append(float(item["written_at"]["N"]))
+            marks[sk] = float(item["written_at"]["N"])
     if row is None:
-        return TickTiming(signal_id, tick, put_at, False, None, 0, 0, len(done), 0)
+        return TickTiming(signal_id, tick, put_at, False, None, 0, 0, 0, 0)
+    listed = {completion_sort_key(tick, p) for p in optimizer_platoons(row)}
+    done = [t for sk, t in marks.items() if sk in listed]
 
     def n(name: str) -> float | None:
         v = row.get(name) if row is not None else None
@@ -147,69 +158,90 @@ class CloudClient:
         """The distinct SPaT ticks of the last ``ADVISORY_TICKS`` puts per signal, newest first."""
         return sorted({t for ticks in self._recent.values() for t in ticks}, reverse=True)
 
-    def get_advisories(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, Advisory]]:
-        """Newest advisory per vehicle among the recent ticks (BatchGetItem of vehicle x tick).
-
-        Before this client put any SPaT there is no tick to look for: one Query per vehicle.
-        """
-        t0 = time.perf_counter()
-        table = self.names.advisory_table
-        unique = list(dict.fromkeys(vehicle_ids))
-        ticks = self.recent_ticks()
-        out: dict[str, Advisory] = {}
-        if not ticks:
-            for vid in unique:
-                adv = self._advisories.latest(vid)
-                if adv is not None:
-                    out[vid] = adv
-            return Timed(out, time.perf_counter() - t0)
-        keys = [{"vehicle_id": {"S": v}, "tick": {"N": str(t)}} for v in unique for t in ticks]
+    def _batch_get(self, table: str, keys: Sequence[Mapping[str, Any]]) -> list[dict[str, Any]]:
+        """BatchGetItem (consistent) of the keys, <= 100 per call, UnprocessedKeys retried."""
+        out: list[dict[str, Any]] = []
         for start in range(0, len(keys), BATCH_GET_MAX_KEYS):
             request: dict[str, Any] = {
-                table: {"Keys": keys[start : start + BATCH_GET_MAX_KEYS], "ConsistentRead": True}
+                table: {
+                    "Keys": list(keys[start : start + BATCH_GET_MAX_KEYS]),
+                    "ConsistentRead": True,
+                }
             }
             for attempt in range(10):
                 resp = self._ddb.batch_get_item(RequestItems=request)
-                for item in resp.get("Responses", {}).get(table, []):
-                    adv = item_to_advisory(cast(Any, item))
-                    cur = out.get(adv.vehicle_id)
-                    if cur is None or adv.tick > cur.tick:
-                        out[adv.vehicle_id] = adv
+                out.extend(cast(list[dict[str, Any]], resp.get("Responses", {}).get(table, [])))
                 request = dict(resp.get("UnprocessedKeys") or {})
                 if not request:
                     break
                 time.sleep(min(0.5, 0.01 * 2**attempt))
             else:
                 raise RuntimeError(f"BatchGetItem of {table} left keys unprocessed")
-        return Timed(out, time.perf_counter() - t0)
+        return out
 
-    def _tick_items(self, signal_id: str, tick: int) -> list[dict[str, Any]]:
-        """The tick's history items: its row and completion rows (one Query, paginated)."""
-        lo, hi = tick_sort_key_range(tick)
-        kwargs: dict[str, Any] = {
-            "TableName": self.names.history_table,
-            "KeyConditionExpression": "signal_id = :s AND sk BETWEEN :a AND :b",
-            "ExpressionAttributeValues": {":s": {"S": signal_id}, ":a": {"S": lo}, ":b": {"S": hi}},
-            "ConsistentRead": True,
-        }
-        items: list[dict[str, Any]] = []
-        while True:
-            page = self._ddb.query(**kwargs)
-            items.extend(cast(list[dict[str, Any]], page.get("Items", [])))
-            last = page.get("LastEvaluatedKey")
-            if not last:
-                return items
-            kwargs["ExclusiveStartKey"] = last
+    def get_advisories(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, Advisory]]:
+        """Newest advisory per vehicle among the recent ticks (BatchGetItem of vehicle x tick).
+
+        Before this client put any SPaT there is no tick to look for: one Query per vehicle.
+        """
+        t0 = time.perf_counter()
+        unique = list(dict.fromkeys(vehicle_ids))
+        ticks = self.recent_ticks()
+        out: dict[str, Advisory] = {}
+        if not ticks:
+            for vid in unique:
+                latest = self._advisories.latest(vid)
+                if latest is not None:
+                    out[vid] = latest
+            return Timed(out, time.perf_counter() - t0)
+        keys = [{"vehicle_id": {"S": v}, "tick": {"N": str(t)}} for v in unique for t in ticks]
+        for item in self._batch_get(self.names.advisory_table, keys):
+            adv = item_to_advisory(cast(Any, item))
+            cur = out.get(adv.vehicle_id)
+            if cur is None or adv.tick > cur.tick:
+                out[adv.vehicle_id] = adv
+        return Timed(out, time.perf_counter() - t0)
 
     def wait_for_ticks(
         self, ticks: Mapping[str, tuple[int, float]], timeout_s: float
     ) -> dict[str, TickTiming]:
+        """Poll with one BatchGetItem for all signals: each tick's row until it exists, then
+        the completion rows of the optimizers it lists (keys known, so no Query: moto's Query
+        sorts the whole table, its cost grows with every tick stored)."""
         end = time.monotonic() + timeout_s
+        table = self.names.history_table
         pending = dict(ticks)
+        rows: dict[str, dict[str, Any]] = {}  # signal -> the assigner's row
+        done: dict[str, dict[str, dict[str, Any]]] = {sid: {} for sid in ticks}  # sk -> item
         out: dict[str, TickTiming] = {}
         while True:
+            lookup = True
+            while lookup:  # a row just read names completion rows: read them at once
+                keys: list[dict[str, Any]] = []
+                for sid, (tick, _) in pending.items():
+                    row = rows.get(sid)
+                    wanted = (
+                        [tick_sort_key(tick)]
+                        if row is None
+                        else [completion_sort_key(tick, p) for p in optimizer_platoons(row)]
+                    )
+                    keys += [
+                        {"signal_id": {"S": sid}, "sk": {"S": sk}}
+                        for sk in wanted
+                        if sk not in done[sid]
+                    ]
+                lookup = False
+                for item in self._batch_get(table, keys) if keys else []:
+                    sid, sk = item["signal_id"]["S"], item["sk"]["S"]
+                    if sk == tick_sort_key(pending[sid][0]):
+                        rows[sid] = item
+                        lookup = lookup or bool(optimizer_platoons(item))
+                    else:
+                        done[sid][sk] = item
             for sid, (tick, put_at) in list(pending.items()):
-                timing = tick_timing(sid, tick, put_at, self._tick_items(sid, tick))
+                row = rows.get(sid)
+                items = [*([row] if row is not None else []), *done[sid].values()]
+                timing = tick_timing(sid, tick, put_at, items)
                 out[sid] = timing
                 if timing.complete:
                     del pending[sid]
