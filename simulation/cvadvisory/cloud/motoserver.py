@@ -34,7 +34,7 @@ StartResponse = Callable[..., Any]
 WsgiApp = Callable[[dict[str, Any], StartResponse], Iterable[bytes]]
 
 _SCOPE = re.compile(r"Credential=[^/]+/[^/]+/[^/]+/([^/]+)/")
-_SERIALIZED = ("DynamoDB_", "Kinesis_")
+_SERIALIZED = ("Kinesis_",)
 _PUT_TARGETS = {"Kinesis_20131202.PutRecord", "Kinesis_20131202.PutRecords"}
 
 
@@ -86,9 +86,10 @@ class CountingApp:
         target = environ.get("HTTP_X_AMZ_TARGET", "")
         t0 = time.thread_time()
         if target.startswith(_SERIALIZED):
-            # moto's DynamoDB/Kinesis backends are not thread-safe: two concurrent UpdateItem
-            # SETs on one history row (optimizers finishing together) could lose one. AWS
-            # applies item writes atomically, so requests to these backends run one at a time.
+            # moto's Kinesis shard keeps its records in one OrderedDict that GetRecords iterates
+            # while PutRecord inserts ("mutated during iteration"): a stream's requests run one
+            # at a time. DynamoDB needs no lock: no two writers share an item (append-only
+            # advisories, one history item per writer), so moto's per-item dict stores suffice.
             with self._backend_lock:
                 result = self._app(environ, start_response)
         else:
@@ -173,76 +174,6 @@ def speed_up_dynamodb_items() -> Callable[[], None]:
     return undo
 
 
-def speed_up_transactions() -> Callable[[], None]:
-    """TransactWriteItems with an item-level undo log instead of moto's table deep copies.
-
-    moto backs up the *whole table* (deepcopy, once per item of the transaction) before
-    applying a transaction: ~30 ms per advisory transaction once the tables hold a few hundred
-    items, and growing. Here only the items the transaction touches are backed up and restored
-    when moto cancels it; the checks and writes are moto's own. Returns the undo.
-    """
-    import copy as _copy
-
-    from moto.dynamodb import models
-    from moto.dynamodb.models.table import Table
-
-    original = models.DynamoDBBackend.transact_write_items
-    local = threading.local()
-
-    class _Copy:
-        @staticmethod
-        def deepcopy(obj: Any, memo: Any = None) -> Any:
-            if getattr(local, "active", False) and isinstance(obj, Table):
-                return obj  # moto's rollback then re-assigns the live table: a no-op
-            return _copy.deepcopy(obj, memo)
-
-        def __getattr__(self, name: str) -> Any:
-            return getattr(_copy, name)
-
-    def transact_write_items(self: Any, transact_items: list[dict[str, Any]]) -> None:
-        undo: list[tuple[Any, Any, Any, Any]] = []  # (table, hash, range, old item | None)
-        for item in transact_items:
-            try:
-                _, op = next(iter(item.items()))
-                table = self.get_table(op["TableName"])
-                key = op.get("Key")
-                if key is None:
-                    attrs = op["Item"]
-                    key = {table.hash_key_attr: attrs[table.hash_key_attr]}
-                    if table.range_key_attr is not None:
-                        key[table.range_key_attr] = attrs[table.range_key_attr]
-                h, r = self.get_keys_value(table, key)
-                undo.append((table, h, r, _copy.deepcopy(table.get_item(h, r))))
-            except Exception:  # malformed: moto's own validation reports it below
-                continue
-        local.active = True
-        try:
-            original(self, transact_items)
-        except BaseException:
-            for table, h, r, old in reversed(undo):
-                if old is None:
-                    if r is None:
-                        table.items.pop(h, None)
-                    else:
-                        table.items.get(h, {}).pop(r, None)
-                elif r is None:
-                    table.items[h] = old
-                else:
-                    table.items[h][r] = old
-            raise
-        finally:
-            local.active = False
-
-    setattr(models, "copy", _Copy())  # noqa: B010 (a module global mypy cannot see)
-    models.DynamoDBBackend.transact_write_items = transact_write_items  # type: ignore[method-assign]
-
-    def undo() -> None:
-        setattr(models, "copy", _copy)  # noqa: B010
-        models.DynamoDBBackend.transact_write_items = original  # type: ignore[method-assign]
-
-    return undo
-
-
 def _watch_parent() -> None:
     """Exit when the parent closes our stdin (or dies): never outlive the local cloud."""
     try:
@@ -275,7 +206,6 @@ def main(argv: list[str] | None = None) -> int:
 
     if not args.moto_serializer:
         speed_up_dynamodb_items()
-        speed_up_transactions()
     app = CountingApp(DomainDispatcherApplication(create_backend_app))
     server = make_server(args.host, args.port, app, threaded=True, request_handler=QuietHandler)
     threading.Thread(target=_watch_parent, daemon=True).start()

@@ -32,7 +32,7 @@ from .lambda_runtime import (
     lambda_environment,
 )
 from .localcloud import DEFAULT_TEMPLATE, Deploy, LocalCloud, template_deploy
-from .motoserver import speed_up_dynamodb_items, speed_up_transactions
+from .motoserver import speed_up_dynamodb_items
 
 Transport = Literal["inproc", "local", "aws"]
 
@@ -156,7 +156,6 @@ def _inproc(
             workdir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="cvadvisory-")))
         stack.enter_context(mock_aws())
         stack.callback(speed_up_dynamodb_items())
-        stack.callback(speed_up_transactions())
         counter = stack.enter_context(installed(CallCounter(skip_services=("lambda",))))
         base = boto3.Session(  # created after the counter: its clients are counted too
             aws_access_key_id="testing",
