@@ -18,7 +18,8 @@ from advisory.leader import (
 from advisory.messages import AdvisoryParams, SolverStatus
 from advisory.platoons import available_time_eq3, available_time_eq4, passes_within_eq1
 
-P = AdvisoryParams()
+# Hand-worked numbers below assume a 1 s MPC step and no green release.
+P = AdvisoryParams(dt_s=1.0, green_release_s=0.0, platoon_split_headway_s=4.0)
 OFF = 4.4704
 
 
@@ -113,3 +114,14 @@ def test_eq17_eq19_eq31() -> None:
     lo, hi = control_bounds_eq31([10.0, 1.0, 20.0], 15.0, 2.6, -4.5, 1.0)
     assert lo == pytest.approx([7.75, 0.5, 17.5])
     assert hi == pytest.approx([11.3, 2.3, 17.5])
+
+
+def test_green_release_advises_s_max_just_before_the_green() -> None:
+    params = AdvisoryParams(dt_s=3.0, green_release_s=1.5)
+    # stopped at the line, green in 1 s: no cap that would hold the queue at the onset
+    speed, status = leader_speed(1.0, 0.0, 15.0, 1, 1.0, params)
+    assert speed == pytest.approx(min(15.0, 0.0 + 2.6 * 3.0))
+    assert status is SolverStatus.OPTIMAL
+    # green in 10 s: the comfortable-stop cap still applies
+    slow, _ = leader_speed(1.0, 0.0, 15.0, 1, 10.0, params)
+    assert slow < 3.0

@@ -13,8 +13,11 @@ from advisory.follower import (
     optimize_platoon,
     solve_hard_cvxopt,
 )
-from advisory.messages import PlatoonTask, Role, SolverStatus, VehicleState
+from advisory.messages import AdvisoryParams, PlatoonTask, Role, SolverStatus, VehicleState
 from cvxopt import solvers as cvx_solvers
+
+# Hand-worked numbers below assume a 1 s MPC step.
+P = AdvisoryParams(dt_s=1.0)
 
 
 def task(
@@ -37,6 +40,7 @@ def task(
             VehicleState(vehicle_id=f"f{i}", distance=d, speed=s)
             for i, (d, s) in enumerate(followers)
         ),
+        params=P,
     )
 
 

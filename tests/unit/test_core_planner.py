@@ -10,7 +10,8 @@ from advisory.messages import AdvisoryParams, Role, SignalState, SolverStatus
 from advisory.planner import plan_intersection
 from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
-PARAMS = AdvisoryParams()
+# Hand-worked numbers below assume a 1 s MPC step and no green release.
+PARAMS = AdvisoryParams(dt_s=1.0, green_release_s=0.0, platoon_split_headway_s=4.0)
 
 
 def test_every_matched_vehicle_gets_exactly_one_advisory() -> None:

@@ -9,7 +9,8 @@ from advisory.planner import plan_intersection
 from advisory.platoons import GreenWindow, form_platoons, green_windows, plan_lane
 from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
-P = AdvisoryParams()
+# Hand-worked numbers below assume a 1 s MPC step and no green release.
+P = AdvisoryParams(dt_s=1.0, green_release_s=0.0, platoon_split_headway_s=4.0)
 
 
 def windows(s: SPaT, group: str, n: int = 4) -> list[float]:

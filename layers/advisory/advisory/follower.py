@@ -402,6 +402,7 @@ def optimize_platoon(task: PlatoonTask) -> tuple[Advisory, ...]:
             issued_at=task.issued_at,
             valid_until=task.valid_until,
             status=status,
+            horizon_s=p.dt_s,
         )
         for f, v in zip(task.followers, adv.tolist(), strict=True)
     )

@@ -184,5 +184,9 @@ def leader_speed(
         b = params.red_approach_decel
         if b > 0.0 and t_avail > 0.0 and d / t_avail < lb:
             wanted = min(wanted, max(d / t_avail, math.sqrt(2.0 * b * max(d, 0.0))))
+        if t_avail <= params.green_release_s:
+            # The green starts before the next advisory can take effect: a cap now would hold
+            # the queue back at the green onset; the red light itself still stops the CV.
+            wanted = s_max
     speed = float(clamp_reachable(wanted, s_l, s_max, params.a_acc, params.a_brk, params.dt_s))
     return speed, status

@@ -174,6 +174,9 @@ class Advisory(_Strict):
     issued_at: Seconds
     valid_until: Seconds
     status: SolverStatus
+    # The advised speed is to be reached linearly over this time (the MPC step dt of eqs
+    # 15-16), then held; vehicles apply it as a ramp, not a jump.
+    horizon_s: Annotated[float, Strict(), Field(gt=0.0, le=60.0)] = 1.0
 
     @model_validator(mode="after")
     def _window(self) -> Self:
@@ -183,7 +186,10 @@ class Advisory(_Strict):
 
 
 class AdvisoryParams(_Strict):
-    """The algorithm's tunables (paper reference values as defaults, SI units)."""
+    """The algorithm's tunables (SI units). Paper and scenario values where they are fixed
+    (a_acc, a_brk, T_g, g_stand, the eq 14 floor); the rest were tuned on the reference corridor
+    (docs/TUNING.md): dt_s, platoon_split_headway_s, green_release_s.
+    """
 
     a_acc: Annotated[float, Strict(), Field(gt=0.0)] = 2.6
     a_brk: Annotated[float, Strict(), Field(lt=0.0)] = -4.5
@@ -191,11 +197,14 @@ class AdvisoryParams(_Strict):
     standstill_gap_m: Annotated[float, Strict(), Field(ge=0.0)] = 2.0  # g_stand
     # eq 14 floor: S_max - 10 mph
     leader_min_offset: Annotated[float, Strict(), Field(ge=0.0)] = 4.4704
-    dt_s: Annotated[float, Strict(), Field(gt=0.0)] = 1.0  # MPC step = message period
+    # MPC prediction step of eqs 15-33 (the paper's "short period" dt). Advisories are re-planned
+    # every message period (1 s) but predict over dt_s: a 1 s deadbeat step made the one-step
+    # CTG controller oscillate under SUMO's Krauss drivers (and tripled fuel use).
+    dt_s: Annotated[float, Strict(), Field(gt=0.0)] = 3.0
     max_bsm_age_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
     advisory_validity_s: Annotated[float, Strict(), Field(gt=0.0)] = 3.0
     max_platoon_size: Annotated[int, Strict(), Field(ge=1)] = 50
-    platoon_split_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 4.0
+    platoon_split_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
     discharge_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
     max_green_windows: Annotated[int, Strict(), Field(ge=1)] = 4
     soft_gap_penalty: Annotated[float, Strict(), Field(gt=0.0)] = 1e4
@@ -206,6 +215,9 @@ class AdvisoryParams(_Strict):
     # Case II leader that would arrive before its green even at the eq 14 floor: cap its advisory
     # at sqrt(2 b d), the speed from which it still stops comfortably at the line (0 disables).
     red_approach_decel: Annotated[float, Strict(), Field(ge=0.0)] = 2.0
+    # A case II leader whose green starts within this time is advised S_max: a cap would hold
+    # the queue back at the green onset, and the red light itself still stops it.
+    green_release_s: Annotated[float, Strict(), Field(ge=0.0)] = 1.5
 
 
 class VehicleState(_Strict):

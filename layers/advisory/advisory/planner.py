@@ -158,6 +158,7 @@ def plan_intersection(
                     issued_at=issued,
                     valid_until=valid,
                     status=status,
+                    horizon_s=params.dt_s,
                 )
             )
             if len(pl.vehicles) > 1:

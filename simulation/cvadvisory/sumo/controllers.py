@@ -79,6 +79,8 @@ class CloudAdvisor:
         pacing: str,
         budget_s: float,
         set_speed: Callable[[str, float], None],
+        slow_down: Callable[[str, float, float], None] | None = None,
+        period_s: float = 1.0,
     ) -> None:
         self.session = session
         self.programs = dict(programs)
@@ -86,6 +88,11 @@ class CloudAdvisor:
         self.pacing = pacing
         self.budget_s = budget_s
         self._set_speed = set_speed
+        # slowDown reaches the advised speed linearly over the advisory's horizon, the motion
+        # eqs 15-16 assume; SUMO hands control back when the ramp ends, so it is re-issued
+        # every tick (receding horizon) while the advisory is valid.
+        self._slow_down = slow_down
+        self.period_s = period_s
         self.active: dict[str, float] = {}  # vehicle -> valid_until of the applied advisory
         self.applied_speed: dict[str, float] = {}
         self.seen: dict[str, tuple[str, int]] = {}  # vehicle -> (signal, tick) last seen
@@ -218,7 +225,11 @@ class CloudAdvisor:
             proc = self.processing.get(key)
             e2e = up_ms + proc + down_ms if new and proc is not None else None
             applied = vid in compliant
-            if applied:
+            if applied and self._slow_down is not None:
+                self._slow_down(vid, adv.speed, adv.horizon_s)
+                self.applied_speed[vid] = adv.speed
+                self.active[vid] = adv.valid_until
+            elif applied:
                 if self.applied_speed.get(vid) != adv.speed:
                     self._set_speed(vid, adv.speed)
                     self.applied_speed[vid] = adv.speed

@@ -60,6 +60,7 @@ class RunConfig:
     progress: bool = True
     end_s: float | None = None
     transport: str = ""
+    apply: Literal["setspeed", "slowdown"] = "slowdown"
 
 
 @dataclass
@@ -186,6 +187,8 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                 pacing=cfg.pacing,
                 budget_s=cfg.budget_s,
                 set_speed=ts.vehicle.setSpeed,
+                slow_down=ts.vehicle.slowDown if cfg.apply == "slowdown" else None,
+                period_s=cfg.period_s,
             )
             for sid in advisor.programs:
                 ts.trafficlight.subscribe(sid, [tc.TL_CURRENT_PHASE, tc.TL_NEXT_SWITCH])
