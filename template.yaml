@@ -59,8 +59,8 @@ Parameters:
     Description: LEADER_MIN_OFFSET_MPS, leader advisory lower bound below S_max (eq 14, 10 mph).
   DtS:
     Type: Number
-    Default: 1
-    Description: DT_S, MPC step = SPaT period (s).
+    Default: 3
+    Description: DT_S, MPC prediction step of the follower QP (s); advisories are re-planned every SPaT.
   MaxBsmAgeS:
     Type: Number
     Default: 2
@@ -76,7 +76,7 @@ Parameters:
     Description: MAX_PLATOON_SIZE, CVs per platoon optimizer (the paper's module capacity).
   PlatoonSplitHeadwayS:
     Type: Number
-    Default: 4
+    Default: 2
     Description: PLATOON_SPLIT_HEADWAY_S, headway above which a lane queue splits (s).
   DischargeHeadwayS:
     Type: Number
@@ -87,6 +87,11 @@ Parameters:
     Default: 4
     MinValue: 1
     Description: MAX_GREEN_WINDOWS, how many future green windows a platoon may be planned into.
+  GreenReleaseS:
+    Type: Number
+    Default: 1.5
+    MinValue: 0
+    Description: GREEN_RELEASE_S, a case II leader whose green starts within this time is advised S_max (s).
   OptimizerReservedConcurrency:
     Type: Number
     Default: 0
@@ -128,6 +133,7 @@ Globals:
         PLATOON_SPLIT_HEADWAY_S: !Ref PlatoonSplitHeadwayS
         DISCHARGE_HEADWAY_S: !Ref DischargeHeadwayS
         MAX_GREEN_WINDOWS: !Ref MaxGreenWindows
+        GREEN_RELEASE_S: !Ref GreenReleaseS
         POWERTOOLS_METRICS_NAMESPACE: CVAdvisory
         POWERTOOLS_LOG_LEVEL: !Ref LogLevel
 

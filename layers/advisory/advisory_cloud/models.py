@@ -109,6 +109,7 @@ def advisory_to_item(advisory: Advisory, written_at: float, ttl: int) -> Item:
         "issued_at": num(advisory.issued_at),
         "valid_until": num(advisory.valid_until),
         "status": s(advisory.status.value),
+        "horizon_s": num(advisory.horizon_s),
         "written_at": num(written_at),
         "ttl": num(ttl),
     }
@@ -126,6 +127,7 @@ def item_to_advisory(item: Mapping[str, AttributeValue]) -> Advisory:
             "issued_at": get_float(item, "issued_at"),
             "valid_until": get_float(item, "valid_until"),
             "status": get_str(item, "status"),
+            **({"horizon_s": get_float(item, "horizon_s")} if "horizon_s" in item else {}),
         }
     )
 

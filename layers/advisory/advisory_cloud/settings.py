@@ -36,13 +36,14 @@ class Settings(BaseModel):
     time_gap_s: float = Field(default=2.0, alias="TIME_GAP_S")
     standstill_gap_m: float = Field(default=2.0, alias="STANDSTILL_GAP_M")
     leader_min_offset_mps: float = Field(default=4.4704, alias="LEADER_MIN_OFFSET_MPS")
-    dt_s: float = Field(default=1.0, alias="DT_S")
+    dt_s: float = Field(default=3.0, alias="DT_S")
     max_bsm_age_s: float = Field(default=2.0, alias="MAX_BSM_AGE_S")
     advisory_validity_s: float = Field(default=3.0, alias="ADVISORY_VALIDITY_S")
     max_platoon_size: int = Field(default=50, alias="MAX_PLATOON_SIZE")
-    platoon_split_headway_s: float = Field(default=4.0, alias="PLATOON_SPLIT_HEADWAY_S")
+    platoon_split_headway_s: float = Field(default=2.0, alias="PLATOON_SPLIT_HEADWAY_S")
     discharge_headway_s: float = Field(default=2.0, alias="DISCHARGE_HEADWAY_S")
     max_green_windows: int = Field(default=4, alias="MAX_GREEN_WINDOWS")
+    green_release_s: float = Field(default=1.5, alias="GREEN_RELEASE_S")
 
     @classmethod
     def from_env(cls, env: Mapping[str, str]) -> Settings:
@@ -69,6 +70,7 @@ class Settings(BaseModel):
             platoon_split_headway_s=self.platoon_split_headway_s,
             discharge_headway_s=self.discharge_headway_s,
             max_green_windows=self.max_green_windows,
+            green_release_s=self.green_release_s,
         )
 
 
