@@ -110,3 +110,15 @@ def test_global_cvxopt_options_untouched() -> None:
     before = dict(cvx_solvers.options)
     optimize_platoon(task([(30.0, 10.0), (60.0, 12.0)]))
     assert dict(cvx_solvers.options) == before
+
+
+def test_arrival_cap_bounds_a_follower_below_the_speed_limit() -> None:
+    base = task([(40.0, 10.0)])
+    free = optimize_platoon(base)[0]
+    assert free.speed > 12.0  # closes a large gap quickly when uncapped
+    capped = base.model_copy(
+        update={"followers": (base.followers[0].model_copy(update={"max_speed": 9.0}),)}
+    )
+    adv = optimize_platoon(capped)[0]
+    assert adv.speed == pytest.approx(9.0)
+    assert adv.horizon_s == P.dt_s

@@ -83,3 +83,19 @@ def test_all_advisories_finite_and_in_range_in_a_dense_scene() -> None:
         assert len(advs) == len(bsms)
         for a in advs:
             assert math.isfinite(a.speed) and 0.0 <= a.speed <= S_MAX
+
+
+def test_case_ii_followers_carry_their_arrival_caps() -> None:
+    imap = four_way_map()
+    lane = imap.approaches[0].lanes[0].lane_id
+    sp = spat(main=(SignalState.RED, 30.0), side=(SignalState.GREEN, 24.0))
+    bsms = [bsm_on(imap, lane, d, 15.0, f"v{i}") for i, d in enumerate((150.0, 175.0, 200.0))]
+    plan = plan_intersection(sp, imap, bsms, AdvisoryParams())
+    followers = [f for t in plan.tasks for f in t.followers]
+    assert followers and all(t.window >= 1 for t in plan.tasks)
+    for t in plan.tasks:
+        for f in t.followers:
+            assert f.max_speed is not None and f.max_speed <= t.speed_limit
+    # the same platoon in the current green is not capped
+    green = plan_intersection(spat(main=(SignalState.GREEN, 40.0)), imap, bsms, AdvisoryParams())
+    assert all(f.max_speed is None for t in green.tasks for f in t.followers)

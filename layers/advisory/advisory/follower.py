@@ -102,15 +102,16 @@ def target_gap_eq19(speed: ArrayLike, time_gap_s: float, standstill_gap_m: float
 
 
 def control_bounds_eq31(
-    speed: ArrayLike, s_max: float, a_acc: float, a_brk: float, dt: float
+    speed: ArrayLike, s_max: ArrayLike, a_acc: float, a_brk: float, dt: float
 ) -> tuple[FloatArray, FloatArray]:
     """Eq 31 (eqs 28 + 30): max(S/2, S + a_Brk dt/2) <= u <= min((S + S_max)/2, S + a_Acc dt/2).
 
     Empty only for S > S_max + |a_Brk| dt; then the speed limit wins, lo = hi = (S + S_max)/2.
     """
     s = np.asarray(speed, dtype=np.float64)
+    cap = np.asarray(s_max, dtype=np.float64)
     lo = np.maximum(s / 2.0, s + 0.5 * a_brk * dt)
-    hi = np.minimum((s + s_max) / 2.0, s + 0.5 * a_acc * dt)
+    hi = np.minimum((s + cap) / 2.0, s + 0.5 * a_acc * dt)
     lo = np.minimum(lo, hi)
     return lo, hi
 
@@ -154,6 +155,17 @@ class FollowerQP:
         return float(y @ y)
 
 
+def follower_caps(task: PlatoonTask) -> FloatArray:
+    """Per-follower S_max of eq 27: the speed limit, or the planned-arrival cap if lower."""
+    caps = np.fromiter(
+        (task.speed_limit if f.max_speed is None else f.max_speed for f in task.followers),
+        dtype=np.float64,
+        count=len(task.followers),
+    )
+    out: FloatArray = np.minimum(caps, task.speed_limit)
+    return out
+
+
 def build_follower_qp(task: PlatoonTask) -> FollowerQP:
     """Assemble eqs 16-33 for one platoon task with numpy."""
     p = task.params
@@ -165,7 +177,7 @@ def build_follower_qp(task: PlatoonTask) -> FollowerQP:
     gaps = gaps_eq17(d, ln)
     targets = target_gap_eq19(s[1:], p.time_gap_s, p.standstill_gap_m)
     u_leader = float(control_input_eq16(task.leader.speed, task.leader_advisory))
-    lo, hi = control_bounds_eq31(s[1:], task.speed_limit, p.a_acc, p.a_brk, dt)
+    lo, hi = control_bounds_eq31(s[1:], follower_caps(task), p.a_acc, p.a_brk, dt)
     c = gaps - targets
     c[0] += u_leader * dt
     bm = gap_matrix_eq18(len(task.followers), dt)
@@ -388,8 +400,9 @@ def optimize_platoon(task: PlatoonTask) -> tuple[Advisory, ...]:
     p = task.params
     s = np.asarray([f.speed for f in task.followers], dtype=np.float64)
     adv = 2.0 * u - s
-    lo_s = np.clip(s + p.a_brk * p.dt_s, 0.0, task.speed_limit)
-    hi_s = np.clip(s + p.a_acc * p.dt_s, 0.0, task.speed_limit)
+    caps = follower_caps(task)
+    lo_s = np.clip(s + p.a_brk * p.dt_s, 0.0, caps)
+    hi_s = np.clip(s + p.a_acc * p.dt_s, 0.0, caps)
     adv = np.clip(adv, np.minimum(lo_s, hi_s), hi_s)
     return tuple(
         Advisory(

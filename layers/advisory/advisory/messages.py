@@ -218,6 +218,12 @@ class AdvisoryParams(_Strict):
     # A case II leader whose green starts within this time is advised S_max: a cap would hold
     # the queue back at the green onset, and the red light itself still stops it.
     green_release_s: Annotated[float, Strict(), Field(ge=0.0)] = 1.5
+    # Case II followers: cap the eq 27 upper bound at the speed that brings the follower to its
+    # own planned arrival (leader's + discharge headways), so a follower does not close up on a
+    # leader that must wait at the line; never below follower_cap_min_speed (0 disables caps
+    # when follower_arrival_caps is False).
+    follower_arrival_caps: bool = True
+    follower_cap_min_speed: Annotated[float, Strict(), Field(ge=0.0)] = 0.0
 
 
 class VehicleState(_Strict):
@@ -227,6 +233,7 @@ class VehicleState(_Strict):
     distance: Seconds  # m to the stop line (>= 0)
     speed: Speed
     length: Annotated[float, Strict(), Field(gt=0.0, le=30.0)] = 5.0
+    max_speed: Speed | None = None  # planned-arrival cap on its advisory (None: speed limit)
 
 
 class PlatoonTask(_Strict):

@@ -174,7 +174,10 @@ def plan_intersection(
                         speed_limit=pl.speed_limit,
                         leader=_state(lead),
                         leader_advisory=speed,
-                        followers=tuple(_state(f) for f in pl.followers),
+                        followers=tuple(
+                            _state(f, _arrival_cap(pl, j, params))
+                            for j, f in enumerate(pl.followers, start=1)
+                        ),
                         params=params,
                     )
                 )
@@ -189,7 +192,18 @@ def plan_intersection(
     )
 
 
-def _state(v: MatchedVehicle) -> VehicleState:
+def _state(v: MatchedVehicle, cap: float | None = None) -> VehicleState:
     return VehicleState(
-        vehicle_id=v.vehicle_id, distance=v.distance, speed=v.speed, length=v.length
+        vehicle_id=v.vehicle_id, distance=v.distance, speed=v.speed, length=v.length, max_speed=cap
     )
+
+
+def _arrival_cap(pl: Platoon, j: int, params: AdvisoryParams) -> float | None:
+    """Speed bringing vehicle j of a case II platoon to its planned arrival (None: no cap)."""
+    if not params.follower_arrival_caps or pl.window == 0 or j >= len(pl.arrival_targets_s):
+        return None
+    target = pl.arrival_targets_s[j]
+    if target <= params.green_release_s:
+        return None
+    v = pl.vehicles[j]
+    return min(pl.speed_limit, max(v.distance / target, params.follower_cap_min_speed))
