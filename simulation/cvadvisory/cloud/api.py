@@ -10,9 +10,9 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from typing import Generic, Protocol, TypeVar
 
-T = TypeVar("T")
+from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, SPaT
 
-from advisory.messages import BSM, SPaT, Advisory, IntersectionMap, PlanPhase
+T = TypeVar("T")
 
 
 @dataclass(frozen=True)
@@ -83,7 +83,7 @@ class CloudSession(Protocol):
     def wait_for_ticks(
         self, ticks: Mapping[str, tuple[int, float]], timeout_s: float
     ) -> dict[str, TickTiming]:
-        """Wait until each signal's tick (signal -> (tick, spat_put_at)) is processed, or timeout."""
+        """Wait until each signal's tick (signal -> (tick, spat_put_at)) is processed or timeout."""
         ...
 
     def close(self) -> None: ...
