@@ -76,7 +76,7 @@ Parameters:
     Description: MAX_PLATOON_SIZE, CVs per platoon optimizer (the paper's module capacity).
   PlatoonSplitHeadwayS:
     Type: Number
-    Default: 2
+    Default: 5
     Description: PLATOON_SPLIT_HEADWAY_S, headway above which a lane queue splits (s).
   DischargeHeadwayS:
     Type: Number

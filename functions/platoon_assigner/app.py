@@ -32,6 +32,20 @@ from dataclasses import dataclass, field
 from functools import partial
 from typing import Any
 
+from aws_lambda_powertools.utilities.batch import (
+    BatchProcessor,
+    EventType,
+    process_partial_response,
+)
+from aws_lambda_powertools.utilities.batch.types import PartialItemFailureResponse
+from aws_lambda_powertools.utilities.data_classes.kinesis_stream_event import KinesisStreamRecord
+from aws_lambda_powertools.utilities.parser.models import (
+    KinesisDataStreamRecord,
+    KinesisDataStreamRecordPayload,
+)
+from aws_lambda_powertools.utilities.typing import LambdaContext
+from pydantic import Json, ValidationError
+
 from advisory.messages import IntersectionMap, SPaT
 from advisory.planner import plan_intersection
 from advisory.tiles import tiles_for_map
@@ -46,19 +60,6 @@ from advisory_cloud.repositories import (
     dynamodb_client,
 )
 from advisory_cloud.settings import Settings
-from aws_lambda_powertools.utilities.batch import (
-    BatchProcessor,
-    EventType,
-    process_partial_response,
-)
-from aws_lambda_powertools.utilities.batch.types import PartialItemFailureResponse
-from aws_lambda_powertools.utilities.data_classes.kinesis_stream_event import KinesisStreamRecord
-from aws_lambda_powertools.utilities.parser.models import (
-    KinesisDataStreamRecord,
-    KinesisDataStreamRecordPayload,
-)
-from aws_lambda_powertools.utilities.typing import LambdaContext
-from pydantic import Json, ValidationError
 
 
 class SpatPayload(KinesisDataStreamRecordPayload):

@@ -23,6 +23,10 @@ from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from aws_lambda_powertools.utilities.parser import parse
+from aws_lambda_powertools.utilities.typing import LambdaContext
+from pydantic import ValidationError
+
 from advisory.follower import optimize_platoon
 from advisory.messages import PlatoonTask, SolverStatus
 from advisory_cloud.observability import Metric, count, count_solver_status, logger, metrics
@@ -33,9 +37,6 @@ from advisory_cloud.repositories import (
     dynamodb_client,
 )
 from advisory_cloud.settings import Settings
-from aws_lambda_powertools.utilities.parser import parse
-from aws_lambda_powertools.utilities.typing import LambdaContext
-from pydantic import ValidationError
 
 
 @dataclass

@@ -14,6 +14,7 @@ import time
 from collections.abc import Sequence
 
 import numpy as np
+
 from advisory.follower import (
     build_follower_qp,
     gap_constraint_feasible_eq33,

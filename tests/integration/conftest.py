@@ -16,12 +16,13 @@ from typing import Any, cast
 
 import boto3
 import pytest
+from botocore.awsrequest import AWSResponse, HTTPHeaders
+from moto import mock_aws
+
 from advisory.messages import PlatoonTask
 from advisory_cloud.observability import metrics
 from advisory_cloud.repositories import IntersectionRepository, put_trajectories
-from botocore.awsrequest import AWSResponse, HTTPHeaders
 from cvadvisory.cloud.template import DeployedStack, load_template, materialize
-from moto import mock_aws
 
 ROOT = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(ROOT / "tests" / "fixtures"))

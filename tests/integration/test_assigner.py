@@ -5,12 +5,13 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
+from conftest import ASSIGNER, Cloud, fx, metric_total, read_event
+
 from advisory.messages import AdvisoryParams, Role, SPaT
 from advisory.planner import IntersectionPlan, plan_intersection
 from advisory.tiles import tiles_for_map
 from advisory_cloud.models import get_float, get_int
 from advisory_cloud.repositories import AdvisoryRepository
-from conftest import ASSIGNER, Cloud, fx, metric_total, read_event
 
 
 def expected_plan(spat: SPaT, params: AdvisoryParams | None = None) -> IntersectionPlan:

@@ -8,6 +8,9 @@ from typing import Any
 
 import boto3
 import pytest
+from botocore.stub import ANY, Stubber
+from conftest import REGION, Cloud, fx
+
 from advisory.messages import BSM, Advisory, Role, SolverStatus
 from advisory_cloud.invoker import InvokeRejected, OptimizerInvoker
 from advisory_cloud.models import (
@@ -27,8 +30,6 @@ from advisory_cloud.repositories import (
     batch_put,
     batch_write_items,
 )
-from botocore.stub import ANY, Stubber
-from conftest import REGION, Cloud, fx
 
 POOL = ThreadPoolExecutor(max_workers=4)
 

@@ -12,6 +12,7 @@ from typing import Any, cast
 
 import boto3
 import pytest
+
 from cvadvisory.cloud.localcloud import LocalCloud
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -10,6 +10,7 @@ from pathlib import Path
 from urllib.parse import urlsplit
 
 import boto3
+
 from cvadvisory.cloud.localcloud import LocalCloud
 
 sys.path.insert(0, str(Path(__file__).parent))

@@ -5,11 +5,12 @@ from __future__ import annotations
 import json
 from typing import Any
 
+from conftest import ASSIGNER, OPTIMIZER, ROOT, Cloud, fx, metric_total, read_event
+
 from advisory.follower import optimize_platoon
 from advisory.messages import Advisory, PlatoonTask, Role, SolverStatus
 from advisory_cloud.models import get_float, get_int
 from advisory_cloud.repositories import AdvisoryRepository, HistoryRepository, TickRecord
-from conftest import ASSIGNER, OPTIMIZER, ROOT, Cloud, fx, metric_total, read_event
 from cvadvisory.cloud.client import CloudClient
 
 

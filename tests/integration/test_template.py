@@ -7,16 +7,17 @@ from typing import Any
 
 import boto3
 import pytest
+from conftest import REGION, ROOT, STACK, Cloud
+from moto import mock_aws
+
 from advisory.messages import AdvisoryParams
 from advisory_cloud.settings import Settings
-from conftest import REGION, ROOT, STACK, Cloud
 from cvadvisory.cloud.template import (
     TemplateError,
     load_template,
     materialize,
     resource_names,
 )
-from moto import mock_aws
 
 TEMPLATE = ROOT / "template.yaml"
 

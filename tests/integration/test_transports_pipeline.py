@@ -8,6 +8,7 @@ from collections.abc import Iterator
 from pathlib import Path
 
 import pytest
+
 from advisory.messages import Advisory, Role
 from cvadvisory.cloud.bench import Scenario, scenario
 from cvadvisory.cloud.transports import Session, open_cloud

@@ -8,6 +8,10 @@ import clarabel  # type: ignore[import-untyped]
 import numpy as np
 import pytest
 import scipy.sparse as sp
+from hypothesis import given, settings
+from hypothesis import strategies as st
+from scipy.optimize import linprog
+
 from advisory.follower import (
     FollowerQP,
     build_follower_qp,
@@ -19,9 +23,6 @@ from advisory.follower import (
 )
 from advisory.leader import leader_speed
 from advisory.messages import AdvisoryParams, PlatoonTask, SolverStatus, VehicleState
-from hypothesis import given, settings
-from hypothesis import strategies as st
-from scipy.optimize import linprog
 
 P = AdvisoryParams()
 TOL = 1e-7

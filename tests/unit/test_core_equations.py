@@ -6,6 +6,7 @@ import math
 
 import numpy as np
 import pytest
+
 from advisory.follower import control_bounds_eq31, gaps_eq17, target_gap_eq19
 from advisory.kinematics import clamp_reachable, min_time_to_intersection_eq2
 from advisory.leader import (

@@ -6,6 +6,8 @@ from typing import Any
 
 import numpy as np
 import pytest
+from cvxopt import solvers as cvx_solvers
+
 from advisory.follower import (
     build_follower_qp,
     gap_constraint_feasible_eq33,
@@ -14,7 +16,6 @@ from advisory.follower import (
     solve_hard_cvxopt,
 )
 from advisory.messages import AdvisoryParams, PlatoonTask, Role, SolverStatus, VehicleState
-from cvxopt import solvers as cvx_solvers
 
 # Hand-worked numbers below assume a 1 s MPC step.
 P = AdvisoryParams(dt_s=1.0)

@@ -5,6 +5,9 @@ from __future__ import annotations
 from typing import Any
 
 import pytest
+from pydantic import ValidationError
+from test_core_support import four_way_map, plan, spat
+
 from advisory.messages import (
     BSM,
     Advisory,
@@ -14,8 +17,6 @@ from advisory.messages import (
     SignalState,
     SPaT,
 )
-from pydantic import ValidationError
-from test_core_support import four_way_map, plan, spat
 
 GOOD_BSM: dict[str, Any] = {
     "vehicle_id": "v",

@@ -5,10 +5,11 @@ from __future__ import annotations
 import math
 
 import pytest
+from test_core_support import S_MAX, bsm_on, four_way_map, spat
+
 from advisory.follower import optimize_platoon
 from advisory.messages import AdvisoryParams, Role, SignalState, SolverStatus
 from advisory.planner import plan_intersection
-from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
 # Hand-worked numbers below assume a 1 s MPC step and no green release.
 PARAMS = AdvisoryParams(dt_s=1.0, green_release_s=0.0, platoon_split_headway_s=4.0)

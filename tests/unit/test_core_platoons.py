@@ -3,11 +3,12 @@
 from __future__ import annotations
 
 import pytest
+from test_core_support import S_MAX, bsm_on, four_way_map, spat
+
 from advisory.mapmatch import MatchedVehicle
 from advisory.messages import AdvisoryParams, SignalState, SPaT
 from advisory.planner import plan_intersection
 from advisory.platoons import GreenWindow, form_platoons, green_windows, plan_lane
-from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
 # Hand-worked numbers below assume a 1 s MPC step and no green release.
 P = AdvisoryParams(dt_s=1.0, green_release_s=0.0, platoon_split_headway_s=4.0)

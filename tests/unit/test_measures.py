@@ -10,6 +10,7 @@ from pathlib import Path
 import libsumo
 import pytest
 import traci.constants as tc
+
 from cvadvisory.sumo.driver import LEADER_RANGE_M, RunConfig, run
 from cvadvisory.sumo.measures import MeasureCollector, tit_term_eq35, ttc_eq36
 from cvadvisory.sumo.scenario import Scenario, corridor_sumocfg, ensure_corridor_net

@@ -6,6 +6,7 @@ import json
 from pathlib import Path
 
 import pytest
+
 from cvadvisory.report import RunData, seed_reductions, summarize, write_report
 
 

@@ -8,6 +8,7 @@ from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
+
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, Role, SolverStatus, SPaT
 from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
 from cvadvisory.sumo.driver import RunConfig, run

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import pytest
+
 from cvadvisory.sumo.intersections import (
     ProgramPhase,
     approach_length,

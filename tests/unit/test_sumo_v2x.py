@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import libsumo
 import pytest
+
 from advisory.messages import SignalState
 from cvadvisory.sumo.driver import _programs
 from cvadvisory.sumo.intersections import link_class, maps_from_net

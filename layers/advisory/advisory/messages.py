@@ -204,7 +204,7 @@ class AdvisoryParams(_Strict):
     max_bsm_age_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
     advisory_validity_s: Annotated[float, Strict(), Field(gt=0.0)] = 3.0
     max_platoon_size: Annotated[int, Strict(), Field(ge=1)] = 50
-    platoon_split_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
+    platoon_split_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 5.0
     discharge_headway_s: Annotated[float, Strict(), Field(gt=0.0)] = 2.0
     max_green_windows: Annotated[int, Strict(), Field(ge=1)] = 4
     soft_gap_penalty: Annotated[float, Strict(), Field(gt=0.0)] = 1e4

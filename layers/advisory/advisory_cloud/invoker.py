@@ -12,8 +12,9 @@ from concurrent.futures import ThreadPoolExecutor
 from typing import TYPE_CHECKING, Any
 
 import boto3
-from advisory.messages import PlatoonTask
 from botocore.config import Config
+
+from advisory.messages import PlatoonTask
 
 if TYPE_CHECKING:
     from mypy_boto3_lambda.client import LambdaClient

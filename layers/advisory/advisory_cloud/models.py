@@ -14,9 +14,10 @@ from collections.abc import Mapping
 from decimal import Decimal
 from typing import Any
 
+from pydantic import TypeAdapter
+
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase
 from advisory.tiles import tile_key
-from pydantic import TypeAdapter
 
 AttributeValue = dict[str, Any]
 Item = dict[str, AttributeValue]

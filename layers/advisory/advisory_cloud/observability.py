@@ -8,9 +8,10 @@ from __future__ import annotations
 import os
 from enum import StrEnum
 
-from advisory.messages import SolverStatus
 from aws_lambda_powertools import Logger, Metrics
 from aws_lambda_powertools.metrics import MetricUnit
+
+from advisory.messages import SolverStatus
 
 NAMESPACE = os.environ.get("POWERTOOLS_METRICS_NAMESPACE", "CVAdvisory")
 

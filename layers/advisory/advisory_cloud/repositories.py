@@ -16,9 +16,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING, Any, cast
 
 import boto3
-from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase
 from botocore.config import Config
 from pydantic import ValidationError
+
+from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase
 
 from .models import (
     Item,

@@ -10,8 +10,9 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Annotated
 
-from advisory.messages import AdvisoryParams
 from pydantic import BaseModel, ConfigDict, Field, ValidationError
+
+from advisory.messages import AdvisoryParams
 
 _Name = Annotated[str, Field(min_length=1, max_length=255)]
 
@@ -40,7 +41,7 @@ class Settings(BaseModel):
     max_bsm_age_s: float = Field(default=2.0, alias="MAX_BSM_AGE_S")
     advisory_validity_s: float = Field(default=3.0, alias="ADVISORY_VALIDITY_S")
     max_platoon_size: int = Field(default=50, alias="MAX_PLATOON_SIZE")
-    platoon_split_headway_s: float = Field(default=2.0, alias="PLATOON_SPLIT_HEADWAY_S")
+    platoon_split_headway_s: float = Field(default=5.0, alias="PLATOON_SPLIT_HEADWAY_S")
     discharge_headway_s: float = Field(default=2.0, alias="DISCHARGE_HEADWAY_S")
     max_green_windows: int = Field(default=4, alias="MAX_GREEN_WINDOWS")
     green_release_s: float = Field(default=1.5, alias="GREEN_RELEASE_S")

@@ -16,6 +16,8 @@ from collections.abc import Callable, Iterable, Mapping, Sequence
 from typing import TYPE_CHECKING, Any, cast
 
 import boto3
+from botocore.config import Config
+
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, SPaT
 from advisory_cloud.models import (
     bsm_to_item,
@@ -25,7 +27,6 @@ from advisory_cloud.models import (
     tick_sort_key,
 )
 from advisory_cloud.repositories import AdvisoryRepository, batch_write_items
-from botocore.config import Config
 
 from .api import ResourceNames, TickTiming, Timed
 

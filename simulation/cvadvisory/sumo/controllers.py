@@ -15,6 +15,7 @@ from collections.abc import Callable, Mapping, Sequence, Set
 from typing import Any
 
 import traci.constants as tc
+
 from advisory.messages import IntersectionMap
 
 from ..cloud.api import CloudSession, TickTiming

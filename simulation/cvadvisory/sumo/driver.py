@@ -24,6 +24,7 @@ from typing import Any, Literal
 
 import sumolib
 import traci.constants as tc
+
 from advisory.messages import IntersectionMap
 
 from ..cloud.api import CloudSession

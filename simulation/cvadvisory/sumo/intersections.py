@@ -17,6 +17,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import sumolib
+
 from advisory.messages import Approach, IntersectionMap, Lane, PlanPhase, SignalState
 
 _GREEN = frozenset("Gg")
