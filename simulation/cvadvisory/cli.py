@@ -47,6 +47,12 @@ def _common(p: argparse.ArgumentParser) -> None:
     p.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--penetration", type=float, default=1.0, help="share of CVs connected")
     p.add_argument("--compliance", type=float, default=1.0, help="P(a CV follows advisories)")
+    p.add_argument(
+        "--apply",
+        choices=["slowdown", "setspeed"],
+        default="slowdown",
+        help="how a CV follows an advisory: ramp over its horizon (slowDown) or jump (setSpeed)",
+    )
     p.add_argument("--step-length", type=float, default=0.2, help="SUMO step (s)")
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
@@ -162,6 +168,7 @@ def _simulate(args: argparse.Namespace) -> int:
         pacing=cast(Pacing, args.pacing),
         penetration=args.penetration,
         compliance=args.compliance,
+        apply=args.apply,
         gui=args.gui,
         progress=not args.quiet,
         transport=args.transport,
@@ -198,6 +205,7 @@ def _experiment(args: argparse.Namespace) -> int:
         pacing=cast(Pacing, args.pacing),
         penetration=args.penetration,
         compliance=args.compliance,
+        apply=args.apply,
         step_length_s=args.step_length,
         cloud=opts,
         scenario_name="corridor" if args.sumocfg is None else args.sumocfg.stem,

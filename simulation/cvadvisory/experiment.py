@@ -15,7 +15,7 @@ from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wai
 from dataclasses import dataclass, field, replace
 from multiprocessing import get_context
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 from .report import find_runs, write_report
 from .sumo.driver import Controller, Pacing, RunConfig, SessionFactory, run
@@ -63,6 +63,7 @@ class Job:
     pacing: Pacing
     penetration: float
     compliance: float
+    apply: Literal["slowdown", "setspeed"]
     step_length_s: float
     cloud: CloudOptions
     scenario_name: str
@@ -86,6 +87,7 @@ def run_job(job: Job, progress: bool = False) -> dict[str, Any]:
         pacing=job.pacing,
         penetration=job.penetration,
         compliance=job.compliance,
+        apply=job.apply,
         progress=progress,
         transport=job.cloud.transport,
     )
