@@ -195,12 +195,19 @@ class CloudClient:
                 if latest is not None:
                     out[vid] = latest
             return Timed(out, time.perf_counter() - t0)
-        keys = [{"vehicle_id": {"S": v}, "tick": {"N": str(t)}} for v in unique for t in ticks]
-        for item in self._batch_get(self.names.advisory_table, keys):
-            adv = item_to_advisory(cast(Any, item))
-            cur = out.get(adv.vehicle_id)
-            if cur is None or adv.tick > cur.tick:
-                out[adv.vehicle_id] = adv
+        # Newest tick first; only the vehicles it did not advise are looked up in older ticks,
+        # so a normal tick costs one key per vehicle.
+        missing = unique
+        for tick in sorted(set(ticks), reverse=True):
+            if not missing:
+                break
+            keys = [{"vehicle_id": {"S": v}, "tick": {"N": str(tick)}} for v in missing]
+            for item in self._batch_get(self.names.advisory_table, keys):
+                adv = item_to_advisory(cast(Any, item))
+                cur = out.get(adv.vehicle_id)
+                if cur is None or adv.tick > cur.tick:
+                    out[adv.vehicle_id] = adv
+            missing = [v for v in missing if v not in out]
         return Timed(out, time.perf_counter() - t0)
 
     def wait_for_ticks(
