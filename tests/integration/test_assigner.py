@@ -10,7 +10,7 @@ from conftest import ASSIGNER, Cloud, fx, metric_total, read_event
 from advisory.messages import AdvisoryParams, Role, SPaT
 from advisory.planner import IntersectionPlan, plan_intersection
 from advisory.tiles import tiles_for_map
-from advisory_cloud.models import get_float, get_int
+from advisory_cloud.models import get_float, get_int, item_distances
 from advisory_cloud.repositories import AdvisoryRepository
 
 
@@ -33,8 +33,7 @@ def assert_tick_recorded(cloud: Cloud, plan: IntersectionPlan) -> dict[str, Any]
     assert get_int(row, "platoons") == len(plan.platoons)
     assert get_int(row, "optimizers_expected") == len(plan.tasks)
     assert [v["S"] for v in row["optimizer_platoons"]["L"]] == [t.platoon_id for t in plan.tasks]
-    distances = {k: float(v["N"]) for k, v in row["distances"]["M"].items()}
-    assert distances == pytest.approx(plan.distances())
+    assert item_distances(row) == plan.distances()  # exact: JSON floats round-trip
     assert get_float(row, "spat_timestamp") == plan.tick / 1000.0
     assert get_float(row, "assigner_done_at") >= get_float(row, "leaders_written_at")
     assert get_int(row, "ttl") > get_float(row, "assigner_done_at")
@@ -137,12 +136,14 @@ def test_older_tick_never_overwrites_newer_advisory(cloud: Cloud) -> None:
 
 def test_spat_not_fitting_map_and_corrupt_items_are_rejected_not_failed(cloud: Cloud) -> None:
     cloud.put_bsms(fx.j1_bsms(fx.T0))
-    # An invalid stored trajectory item (no speed) in one of J1's tiles is skipped and counted.
+    # Invalid stored trajectory items in one of J1's tiles (no payload, a corrupt payload) are
+    # skipped and counted.
     tile = tiles_for_map(fx.j1_map(), cloud.stack.names.tile_size_m)[0]
-    cloud.ddb.put_item(
-        TableName=cloud.stack.names.trajectory_table,
-        Item={"tile": {"S": tile}, "vehicle_id": {"S": "broken"}, "ts": {"N": str(fx.T0)}},
-    )
+    for vid, extra in (("broken", {}), ("corrupt", {"bsm": {"S": "[1.0,2.0"}})):
+        cloud.ddb.put_item(
+            TableName=cloud.stack.names.trajectory_table,
+            Item={"tile": {"S": tile}, "vehicle_id": {"S": vid}, "ts": {"N": str(fx.T0)}, **extra},
+        )
     main_only = SPaT.model_validate(
         {
             "signal_id": "J1",
@@ -158,7 +159,7 @@ def test_spat_not_fitting_map_and_corrupt_items_are_rejected_not_failed(cloud: C
     assert failures(result) == []
     assert metric_total("RejectedRecords") == 1  # the SPaT lacks the MAP's "side" group
     assert cloud.history("J1", main_only.tick) is None
-    assert metric_total("RejectedBSMs") == 2 + 1  # stale + past stop line + the broken item
+    assert metric_total("RejectedBSMs") == 2 + 2  # stale + past stop line + the two broken items
 
 
 def test_speed_limit_parameter_caps_the_map_approaches(cloud: Cloud) -> None:

@@ -10,11 +10,13 @@ import boto3
 import pytest
 from botocore.stub import ANY, Stubber
 from conftest import REGION, Cloud, fx
+from pydantic import ValidationError
 
 from advisory.messages import BSM, Advisory, Role, SolverStatus
 from advisory_cloud.invoker import InvokeRejected, OptimizerInvoker
 from advisory_cloud.models import (
     advisory_to_item,
+    advisory_written_at,
     bsm_to_item,
     cap_speed_limits,
     item_to_advisory,
@@ -68,17 +70,35 @@ def test_bsm_item_round_trip_and_tile() -> None:
         length=4.5,
     )
     item = bsm_to_item(bsm, 500.0, ttl_s=60.0)
-    assert item["tile"] == {"S": "-1:2"} and item["accel"] == {"N": "0"}
+    # Keys, ts and ttl are typed; the rest is one JSON payload.
+    assert set(item) == {"tile", "vehicle_id", "ts", "ttl", "bsm"}
+    assert item["tile"] == {"S": "-1:2"}
     assert item["ttl"] == {"N": str(math.ceil(bsm.timestamp + 60.0))}
-    assert item_to_bsm(item) == bsm.model_copy(update={"accel": 0.0})
+    assert item_to_bsm(item) == bsm  # exact, even the denormal accel N could not hold
     assert "E" not in item["ts"]["N"] and "e" not in item["ts"]["N"]
+
+
+@pytest.mark.parametrize(
+    "payload",
+    ["", "[1,2", "{}", "[0.0,0.0,1.0,90.0,0.0]", "[0.0,0.0,-1.0,90.0,0.0,5.0]", '[0,0,"1",90,0,5]'],
+)
+def test_corrupt_bsm_payload_raises(payload: str) -> None:
+    item = bsm_to_item(fx.j1_bsms(fx.T0)[0], 500.0, 60.0)
+    item["bsm"] = {"S": payload}
+    with pytest.raises((ValueError, ValidationError)):
+        item_to_bsm(item)
 
 
 def test_advisory_item_round_trip() -> None:
     adv = advisory("v", 1767225600123, speed=15.646262788165103)
-    item = advisory_to_item(adv, written_at=1.5, ttl=99)
+    item = advisory_to_item(adv, written_at=1767225600.987654321, ttl=99)
+    assert set(item) == {"vehicle_id", "tick", "ttl", "adv"}
     assert item["tick"] == {"N": "1767225600123"} and item["ttl"] == {"N": "99"}
     assert item_to_advisory(item) == adv
+    assert advisory_written_at(item) == 1767225600.987654321
+    item["adv"] = {"S": item["adv"]["S"].replace('"follower"', '"boss"')}
+    with pytest.raises(ValidationError):
+        item_to_advisory(item)
 
 
 def test_num_rejects_non_finite_and_bool() -> None:

@@ -9,7 +9,7 @@ from conftest import ASSIGNER, OPTIMIZER, ROOT, Cloud, fx, metric_total, read_ev
 
 from advisory.follower import optimize_platoon
 from advisory.messages import Advisory, PlatoonTask, Role, SolverStatus
-from advisory_cloud.models import get_float, get_int
+from advisory_cloud.models import advisory_written_at, get_float, get_int
 from advisory_cloud.repositories import AdvisoryRepository, HistoryRepository, TickRecord
 from cvadvisory.cloud.client import CloudClient
 
@@ -40,7 +40,7 @@ def test_events_file_task_writes_followers_and_marks_done(cloud: Cloud) -> None:
     assert sum(int(v["N"]) for v in row["statuses"]["M"].values()) == len(task.followers)
     assert get_int(row, "ttl") > get_float(row, "written_at")
     assert get_float(row, "written_at") >= max(
-        get_float(i, "written_at") for i in cloud.advisory_items()
+        advisory_written_at(i) for i in cloud.advisory_items()
     )
     assert cloud.history(task.signal_id, task.tick) is None  # the assigner's row is its own
 

@@ -4,6 +4,12 @@ Items are in the low-level AttributeValue form (``{"S": ...}``, ``{"N": ...}``) 
 *client* speaks, so neither side ever sees ``Decimal``: numbers are written as their shortest
 round-trip decimal text and read back with ``float``/``int``. The simulation client reuses these
 functions, so a CV, the driver and the handlers agree on one item layout.
+
+Payload attributes: only keys and what DynamoDB itself reads (key conditions, TTL) are typed
+attributes; the rest of a BSM or an advisory is one compact JSON string (a list in a fixed field
+order). Nothing ever filters or projects on those fields, and one S attribute is smaller (fewer
+attribute names: less item size, RCU/WCU) and cheaper to (de)serialize than a dozen N/S values.
+JSON floats are ``repr`` text, so every value round-trips exactly.
 """
 
 from __future__ import annotations
@@ -65,72 +71,89 @@ def get_str(item: Mapping[str, AttributeValue], name: str) -> str:
 # --- TrajectoryTable: tile (S) + vehicle_id (S) ------------------------------------------------
 
 
+# Field order of the ``bsm`` payload (a JSON list); append new fields at the end only.
+BSM_PAYLOAD = ("x", "y", "speed", "heading_deg", "accel", "length")
+
+
+def _dumps(values: list[Any]) -> str:
+    """Compact JSON; NaN/inf raise ValueError (the models reject them anyway)."""
+    return json.dumps(values, separators=(",", ":"), allow_nan=False)
+
+
+def _payload(
+    item: Mapping[str, AttributeValue], name: str, fields: tuple[str, ...]
+) -> dict[str, Any]:
+    """The named JSON-list payload as a field -> value dict; ValueError if it is not such a list."""
+    values = json.loads(get_str(item, name))
+    if not isinstance(values, list) or len(values) != len(fields):
+        raise ValueError(f"{name} is not a list of {len(fields)} values")
+    return dict(zip(fields, values, strict=True))
+
+
 def bsm_to_item(bsm: BSM, tile_size_m: float, ttl_s: float) -> Item:
     """Trajectory item of a BSM; ``ttl`` = BSM time + ttl_s (epoch s, the sender's clock)."""
     return {
         "tile": s(tile_key(bsm.x, bsm.y, tile_size_m)),
         "vehicle_id": s(bsm.vehicle_id),
         "ts": num(bsm.timestamp),
-        "x": num(bsm.x),
-        "y": num(bsm.y),
-        "speed": num(bsm.speed),
-        "heading_deg": num(bsm.heading_deg),
-        "accel": num(bsm.accel),
-        "length": num(bsm.length),
         "ttl": num(math.ceil(bsm.timestamp + ttl_s)),
+        "bsm": s(_dumps([getattr(bsm, f) for f in BSM_PAYLOAD])),
     }
 
 
 def item_to_bsm(item: Mapping[str, AttributeValue]) -> BSM:
-    """BSM of a trajectory item; raises (KeyError, TypeError, ValueError) if the item is invalid."""
-    return BSM(
-        vehicle_id=get_str(item, "vehicle_id"),
-        timestamp=get_float(item, "ts"),
-        x=get_float(item, "x"),
-        y=get_float(item, "y"),
-        speed=get_float(item, "speed"),
-        heading_deg=get_float(item, "heading_deg"),
-        accel=get_float(item, "accel"),
-        length=get_float(item, "length") if "length" in item else 5.0,
+    """BSM of a trajectory item; raises (KeyError, TypeError, ValueError, ValidationError) if the
+    item is invalid (missing attribute, corrupt payload, values the BSM model rejects)."""
+    return BSM.model_validate(
+        {
+            "vehicle_id": get_str(item, "vehicle_id"),
+            "timestamp": get_float(item, "ts"),
+            **_payload(item, "bsm", BSM_PAYLOAD),
+        }
     )
 
 
 # --- AdvisoryTable: vehicle_id (S) + tick (N) ---------------------------------------------------
 
 
+# Field order of the ``adv`` payload (a JSON list); ``written_at`` is the writer's wall clock.
+ADVISORY_PAYLOAD = (
+    "speed",
+    "role",
+    "platoon_id",
+    "signal_id",
+    "issued_at",
+    "valid_until",
+    "status",
+    "horizon_s",
+    "written_at",
+)
+
+
 def advisory_to_item(advisory: Advisory, written_at: float, ttl: int) -> Item:
     """Advisory item; ``written_at`` is the writer's wall clock, ``ttl`` epoch s."""
+    fields = advisory.model_dump(mode="json")
+    fields["written_at"] = written_at
     return {
         "vehicle_id": s(advisory.vehicle_id),
         "tick": num(advisory.tick),
-        "speed": num(advisory.speed),
-        "role": s(advisory.role.value),
-        "platoon_id": s(advisory.platoon_id),
-        "signal_id": s(advisory.signal_id),
-        "issued_at": num(advisory.issued_at),
-        "valid_until": num(advisory.valid_until),
-        "status": s(advisory.status.value),
-        "horizon_s": num(advisory.horizon_s),
-        "written_at": num(written_at),
         "ttl": num(ttl),
+        "adv": s(_dumps([fields[f] for f in ADVISORY_PAYLOAD])),
     }
 
 
 def item_to_advisory(item: Mapping[str, AttributeValue]) -> Advisory:
+    """Advisory of an item; raises (KeyError, TypeError, ValueError, ValidationError) if invalid."""
+    fields = _payload(item, "adv", ADVISORY_PAYLOAD)
+    del fields["written_at"]
     return Advisory.model_validate(
-        {
-            "vehicle_id": get_str(item, "vehicle_id"),
-            "speed": get_float(item, "speed"),
-            "role": get_str(item, "role"),
-            "platoon_id": get_str(item, "platoon_id"),
-            "signal_id": get_str(item, "signal_id"),
-            "tick": get_int(item, "tick"),
-            "issued_at": get_float(item, "issued_at"),
-            "valid_until": get_float(item, "valid_until"),
-            "status": get_str(item, "status"),
-            **({"horizon_s": get_float(item, "horizon_s")} if "horizon_s" in item else {}),
-        }
+        {"vehicle_id": get_str(item, "vehicle_id"), "tick": get_int(item, "tick"), **fields}
     )
+
+
+def advisory_written_at(item: Mapping[str, AttributeValue]) -> float:
+    """The writer's wall clock stored with an advisory item."""
+    return float(_payload(item, "adv", ADVISORY_PAYLOAD)["written_at"])
 
 
 # --- IntersectionTable: signal_id (S) -----------------------------------------------------------
@@ -185,4 +208,14 @@ def completion_sort_key(tick: int, platoon_id: str) -> str:
 
 
 def distances_value(distances: Mapping[str, float]) -> AttributeValue:
-    return {"M": {vid: num(d) for vid, d in distances.items()}}
+    """The assigner row's ``distances``: one S attribute, a JSON object vehicle -> m (a map
+    attribute would cost one typed value per CV)."""
+    return s(json.dumps(dict(distances), separators=(",", ":"), allow_nan=False))
+
+
+def item_distances(item: Mapping[str, AttributeValue]) -> dict[str, float]:
+    """vehicle -> distance (m) of an assigner row; ValueError/TypeError/KeyError if corrupt."""
+    doc = json.loads(get_str(item, "distances"))
+    if not isinstance(doc, dict):
+        raise ValueError("distances is not a JSON object")
+    return {str(k): float(v) for k, v in doc.items()}

@@ -23,6 +23,7 @@ from advisory_cloud.models import (
     bsm_to_item,
     completion_sort_key,
     intersection_to_item,
+    item_distances,
     item_to_advisory,
     tick_sort_key,
 )
@@ -75,7 +76,7 @@ def tick_timing(
 
     expected = int(n("optimizers_expected") or 0)
     writes = [t for t in [n("leaders_written_at"), *done] if t is not None]
-    distances = row.get("distances", {}).get("M", {})
+    distances = item_distances(row) if "distances" in row else {}
     return TickTiming(
         signal_id=signal_id,
         tick=tick,
