@@ -151,10 +151,11 @@ def _json_default(obj: Any) -> Any:
 def speed_up_dynamodb_items() -> Callable[[], None]:
     """Serialize moto's item-carrying DynamoDB results with json.dumps.
 
-    moto 5.2 walks botocore's shape model for every attribute value it returns (~1 ms per
-    item: a 150-item Query costs ~180 ms). A DynamoDB JSON 1.0 success body *is* the result
-    dict (AttributeValues are already in wire form; B values are bytes -> base64, timestamps
-    -> epoch seconds), so we emit it directly. Errors keep moto's own serializer.
+    moto 5.2 walks botocore's shape model for every attribute value it returns: a Query of 150
+    compact trajectory items (5 attributes) costs ~90 ms with it, ~13 ms without. A DynamoDB
+    JSON 1.0 success body *is* the result dict (AttributeValues are already in wire form; B
+    values are bytes -> base64, timestamps -> epoch seconds), so we emit it directly. Errors
+    keep moto's own serializer.
     """
     from moto.dynamodb import responses
 
