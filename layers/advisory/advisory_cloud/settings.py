@@ -15,6 +15,8 @@ from pydantic import BaseModel, ConfigDict, Field, ValidationError
 from advisory.messages import AdvisoryParams
 
 _Name = Annotated[str, Field(min_length=1, max_length=255)]
+# Defaults of the tunables come from the core model, so they are stated once.
+_D = AdvisoryParams()
 
 
 class Settings(BaseModel):
@@ -32,19 +34,23 @@ class Settings(BaseModel):
     # Cap on every MAP approach's speed limit (S_max of the corridor); unset = MAP value.
     speed_limit_mps: float | None = Field(default=None, gt=0.0, le=70.0, alias="SPEED_LIMIT_MPS")
 
-    a_acc: float = Field(default=2.6, alias="A_ACC")
-    a_brk: float = Field(default=-4.5, alias="A_BRK")
-    time_gap_s: float = Field(default=2.0, alias="TIME_GAP_S")
-    standstill_gap_m: float = Field(default=2.0, alias="STANDSTILL_GAP_M")
-    leader_min_offset_mps: float = Field(default=4.4704, alias="LEADER_MIN_OFFSET_MPS")
-    dt_s: float = Field(default=3.0, alias="DT_S")
-    max_bsm_age_s: float = Field(default=2.0, alias="MAX_BSM_AGE_S")
-    advisory_validity_s: float = Field(default=3.0, alias="ADVISORY_VALIDITY_S")
-    max_platoon_size: int = Field(default=50, alias="MAX_PLATOON_SIZE")
-    platoon_split_headway_s: float = Field(default=5.0, alias="PLATOON_SPLIT_HEADWAY_S")
-    discharge_headway_s: float = Field(default=2.0, alias="DISCHARGE_HEADWAY_S")
-    max_green_windows: int = Field(default=4, alias="MAX_GREEN_WINDOWS")
-    green_release_s: float = Field(default=1.5, alias="GREEN_RELEASE_S")
+    a_acc: float = Field(default=_D.a_acc, alias="A_ACC")
+    a_brk: float = Field(default=_D.a_brk, alias="A_BRK")
+    time_gap_s: float = Field(default=_D.time_gap_s, alias="TIME_GAP_S")
+    standstill_gap_m: float = Field(default=_D.standstill_gap_m, alias="STANDSTILL_GAP_M")
+    leader_min_offset_mps: float = Field(
+        default=_D.leader_min_offset, alias="LEADER_MIN_OFFSET_MPS"
+    )
+    dt_s: float = Field(default=_D.dt_s, alias="DT_S")
+    max_bsm_age_s: float = Field(default=_D.max_bsm_age_s, alias="MAX_BSM_AGE_S")
+    advisory_validity_s: float = Field(default=_D.advisory_validity_s, alias="ADVISORY_VALIDITY_S")
+    max_platoon_size: int = Field(default=_D.max_platoon_size, alias="MAX_PLATOON_SIZE")
+    platoon_split_headway_s: float = Field(
+        default=_D.platoon_split_headway_s, alias="PLATOON_SPLIT_HEADWAY_S"
+    )
+    discharge_headway_s: float = Field(default=_D.discharge_headway_s, alias="DISCHARGE_HEADWAY_S")
+    max_green_windows: int = Field(default=_D.max_green_windows, alias="MAX_GREEN_WINDOWS")
+    green_release_s: float = Field(default=_D.green_release_s, alias="GREEN_RELEASE_S")
 
     @classmethod
     def from_env(cls, env: Mapping[str, str]) -> Settings:
