@@ -167,6 +167,27 @@ Parameters:
     Default: "true"
     AllowedValues: ["true", "false"]
     Description: FOLLOWER_FLOOR, case II followers' arrival caps keep the eq 14 floor (no crawling).
+  FreeAtLimit:
+    Type: String
+    Default: "true"
+    AllowedValues: ["true", "false"]
+    Description: FREE_AT_LIMIT, every free vehicle below the limit is advised the limit, not only one holding another.
+  FreeBeyondNextGreen:
+    Type: String
+    Default: "true"
+    AllowedValues: ["true", "false"]
+    Description: FREE_BEYOND_NEXT_GREEN, a vehicle that cannot make the next green (the queue ahead does not clear) is left free.
+  HoldOnlyUnsaturated:
+    Type: String
+    Default: "true"
+    AllowedValues: ["true", "false"]
+    Description: HOLD_ONLY_UNSATURATED, no vehicle is held at its launch point on a lane whose queue does not clear in the next green.
+  EntryBufferM:
+    Type: Number
+    Default: 120
+    MinValue: 0
+    MaxValue: 10000
+    Description: ENTRY_BUFFER_M, vehicles this close to their MAP lane's upstream end (just through a junction) are not restricted (m; 0 = off).
   OptimizerReservedConcurrency:
     Type: Number
     Default: 0
@@ -260,6 +281,10 @@ Globals:
         LAUNCH_ACCEL: !Ref LaunchAccel
         LEAD_AT_LIMIT: !Ref LeadAtLimit
         FOLLOWER_FLOOR: !Ref FollowerFloor
+        FREE_AT_LIMIT: !Ref FreeAtLimit
+        FREE_BEYOND_NEXT_GREEN: !Ref FreeBeyondNextGreen
+        HOLD_ONLY_UNSATURATED: !Ref HoldOnlyUnsaturated
+        ENTRY_BUFFER_M: !Ref EntryBufferM
         POWERTOOLS_METRICS_NAMESPACE: CVAdvisory
         POWERTOOLS_LOG_LEVEL: !Ref LogLevel
 

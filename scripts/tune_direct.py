@@ -124,6 +124,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     scenario, group, sumocfg, seed, controller, out, params_json, cv_types = job[:8]
     begin, end, up = job[8:11]
     depart_before = job[11] if len(job) > 11 else None
+    apply = job[12] if len(job) > 12 else "slowdown"
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
@@ -143,7 +144,9 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
         progress=False,
         begin_s=begin,
         end_s=end,
+        measure_until_s=depart_before,
         speed_up=up,
+        apply=apply,
     )
     run(cfg, factory if controller == "cloud" else None)  # type: ignore[arg-type]
     with (Path(out) / "cv.csv").open() as fh:
@@ -182,6 +185,7 @@ def main(argv: list[str]) -> int:
     ap.add_argument(
         "--depart-before", type=float, default=None, help="measure only CVs departing earlier (s)"
     )
+    ap.add_argument("--apply", default="slowdown", choices=("slowdown", "setspeed"))
     ap.add_argument("--json", type=Path, default=None, help="append the results to this file")
     ap.add_argument("--label", default="")
     ap.add_argument(
@@ -207,7 +211,7 @@ def main(argv: list[str]) -> int:
                     out = tmp / f"{scen}_{group}_{seed}_{c}"
                     jobs.append((scen, group, cfg, seed, c, str(out), params.model_dump_json(),
                                  cvt, args.begin, args.end, not args.no_speed_up,
-                                 args.depart_before))  # fmt: skip
+                                 args.depart_before, args.apply))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():

@@ -101,6 +101,14 @@ def _common(p: argparse.ArgumentParser) -> None:
         default=None,
         help="SUMO end (s; default: config's, else until the network is empty)",
     )
+    p.add_argument(
+        "--measure-until",
+        type=float,
+        default=None,
+        metavar="T",
+        help="measure the CVs departing before T (s) only, and run on until they have all "
+        "arrived (default: every CV departing before the end)",
+    )
     p.add_argument("--out", type=Path, required=True)
     p.add_argument("--quiet", action="store_true", help="no progress bar")
     return None
@@ -289,6 +297,7 @@ def _simulate(args: argparse.Namespace) -> int:
         apply=args.apply,
         begin_s=args.begin,
         end_s=args.end,
+        measure_until_s=args.measure_until,
         map_range_m=args.map_range,
         gui=args.gui,
         progress=not args.quiet,
@@ -352,6 +361,7 @@ def _experiment(args: argparse.Namespace) -> int:
         step_length_s=args.step_length,
         begin_s=args.begin,
         end_s=args.end,
+        measure_until_s=args.measure_until,
         map_range_m=args.map_range,
         cloud=opts,
         scenario_name=args.scenario if args.sumocfg is None else args.sumocfg.stem,

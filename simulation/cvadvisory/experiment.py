@@ -83,6 +83,7 @@ class Job:
     scenario_name: str
     begin_s: float | None = None
     end_s: float | None = None
+    measure_until_s: float | None = None
     map_range_m: float = DEFAULT_RANGE_M
 
 
@@ -107,6 +108,7 @@ def run_job(job: Job, progress: bool = False) -> dict[str, Any]:
         apply=job.apply,
         begin_s=job.begin_s,
         end_s=job.end_s,
+        measure_until_s=job.measure_until_s,
         map_range_m=job.map_range_m,
         progress=progress,
         transport=job.cloud.transport,

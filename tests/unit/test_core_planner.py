@@ -8,13 +8,19 @@ import pytest
 from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
 from advisory.follower import optimize_platoon
-from advisory.messages import AdvisoryParams, Role, SignalState, SolverStatus
+from advisory.messages import BSM, AdvisoryParams, Role, SignalState, SolverStatus
 from advisory.planner import plan_intersection
 
-# Hand-worked numbers below assume a 1 s MPC step, no green release and the paper's constant
-# speed approach (arrival at speed has its own tests).
+# Hand-worked numbers below assume a 1 s MPC step, no green release, the paper's constant
+# speed approach (arrival at speed has its own tests), no entry buffer and free vehicles left
+# at their own pace (free_at_limit has its own test).
 PARAMS = AdvisoryParams(
-    dt_s=1.0, green_release_s=0.0, platoon_split_headway_s=4.0, launch_accel=0.0
+    dt_s=1.0,
+    green_release_s=0.0,
+    platoon_split_headway_s=4.0,
+    launch_accel=0.0,
+    entry_buffer_m=0.0,
+    free_at_limit=False,
 )
 
 
@@ -129,3 +135,36 @@ def test_case_ii_followers_carry_their_arrival_caps() -> None:
     # the same platoon in the current green is not capped
     green = plan_intersection(spat(main=(SignalState.GREEN, 40.0)), imap, bsms, AdvisoryParams())
     assert all(f.max_speed is None for t in green.tasks for f in t.followers)
+
+
+def test_no_launch_point_hold_on_a_saturated_lane() -> None:
+    imap = four_way_map()
+    lane = imap.approaches[0].lanes[0].lane_id
+    # main red 30 s more: a leader 60 m out would reach even its launch point far too early
+    s = spat(main=(SignalState.RED, 30.0), side=(SignalState.GREEN, 24.0))
+    base = AdvisoryParams(entry_buffer_m=0.0, free_beyond_next_green=False)
+    one = [bsm_on(imap, lane, 60.0, 10.0, "lead")]
+    # a queue behind it that the next green (50 s at 2 s headways) cannot clear
+    queue = one + [bsm_on(imap, lane, 70.0 + 7.5 * i, 0.0, f"q{i}") for i in range(30)]
+
+    def lead_speed(bsms: list[BSM], params: AdvisoryParams) -> float:
+        plan = plan_intersection(s, imap, bsms, params)
+        return next(a.speed for a in plan.advisories if a.vehicle_id == "lead")
+
+    held = lead_speed(one, base)
+    assert held < 10.0  # unsaturated: brought to a stop at its launch point
+    assert lead_speed(queue, base.model_copy(update={"hold_only_unsaturated": False})) == held
+    no_hold = base.model_copy(update={"red_approach_decel": 0.0})
+    assert lead_speed(queue, base) == pytest.approx(lead_speed(queue, no_hold))
+    assert lead_speed(queue, base) > held
+
+
+def test_free_at_limit_advises_every_slow_free_vehicle_the_limit() -> None:
+    imap = four_way_map()
+    s = spat(main=(SignalState.GREEN, 40.0))
+    alone = [bsm_on(imap, "W_0", 100.0, 10.0, "slow")]
+    status = {a.vehicle_id: a.status for a in plan_intersection(s, imap, alone, PARAMS).advisories}
+    assert status == {"slow": SolverStatus.FREE}  # nobody behind it: left free
+    fal = PARAMS.model_copy(update={"free_at_limit": True})
+    (adv,) = plan_intersection(s, imap, alone, fal).advisories
+    assert adv.status is SolverStatus.CASE_I and adv.speed == pytest.approx(S_MAX)

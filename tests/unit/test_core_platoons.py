@@ -17,13 +17,14 @@ from advisory.platoons import (
 )
 
 # Hand-worked numbers below assume a 1 s MPC step, no green release, the discharge headway for
-# every vehicle and no yellow (each extension has its own test).
+# every vehicle, no yellow and no entry buffer (each extension has its own test).
 P = AdvisoryParams(
     dt_s=1.0,
     green_release_s=0.0,
     platoon_split_headway_s=4.0,
     observed_headways=False,
     yellow_stop_decel=0.0,
+    entry_buffer_m=0.0,
 )
 
 
@@ -150,3 +151,28 @@ def test_planner_case_i_then_case_ii_on_one_lane() -> None:
     assert [(p.window, len(p.vehicles)) for p in plan.platoons] == [(0, 2), (1, 1)]
     assert [p.restricted for p in plan.platoons] == [False, True]
     assert plan.platoons[1].target_arrival_s == pytest.approx(55.0)
+
+
+# --- the saturation guards (docs/TUNING.md) ---------------------------------------------------
+
+RED_THEN_SHORT_GREENS = (GreenWindow(1, 20.0, 24.0), GreenWindow(2, 110.0, 114.0))
+
+
+def test_a_vehicle_that_cannot_make_the_next_green_is_left_free() -> None:
+    # window 1 holds three vehicles (2 s headways in 4 s of green); the fourth waits a cycle
+    d, s = [100.0, 108.0, 116.0, 124.0], [8.0] * 4
+    paper = P.model_copy(update={"free_beyond_next_green": False})
+    lp = plan_lane(d, s, S_MAX, RED_THEN_SHORT_GREENS, paper)
+    assert lp.window_index == (0, 0, 0, 1) and lp.restricted == (True,) * 4
+    lp = plan_lane(d, s, S_MAX, RED_THEN_SHORT_GREENS, P)
+    assert lp.window_index == (0, 0, 0, 1) and lp.restricted == (True, True, True, False)
+
+
+def test_no_restriction_just_behind_the_upstream_junction() -> None:
+    # a 300 m path: the vehicle 250 m from the stop line entered it 50 m ago
+    d, s = [100.0, 250.0], [S_MAX, S_MAX]
+    wins = (GreenWindow(1, 60.0, 100.0),)
+    assert plan_lane(d, s, S_MAX, wins, P, path_length=300.0).restricted == (True, True)
+    buffered = P.model_copy(update={"entry_buffer_m": 120.0})
+    assert plan_lane(d, s, S_MAX, wins, buffered, path_length=300.0).restricted == (True, False)
+    assert plan_lane(d, s, S_MAX, wins, buffered).restricted == (True, True)  # no path length

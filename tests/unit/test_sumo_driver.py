@@ -36,6 +36,7 @@ class FakeSession:
         self.removed: list[str] = []
         self.enrolled: list[str] = []
         self.opened_for: list[str] | None = None
+        self.silent_after = SILENT_AFTER
 
     def load_intersections(
         self, maps: Sequence[IntersectionMap], plans: Mapping[str, Sequence[PlanPhase]]
@@ -62,7 +63,7 @@ class FakeSession:
         return Timed(1000.0, 0.001)
 
     def get_advisories(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, Advisory]]:
-        if self.ticks > SILENT_AFTER:
+        if self.ticks > self.silent_after:
             return Timed({}, 0.003)
         spat = next(s for s in reversed(self.spats) if s.signal_id == "J1")
         return Timed(
@@ -255,3 +256,52 @@ def test_cvs_delete_their_trajectory_item_at_trip_end(tmp_path: Path) -> None:
     )  # fmt: skip
     assert res.finished == 3
     assert sorted(fake.removed) == sorted(fake.speeds) == ["cv_eb.0", "cv_eb.1", "cv_eb.2"]
+
+
+def test_measure_until_measures_early_departures_until_they_arrive(
+    tmp_path: Path, scenario: Scenario
+) -> None:
+    # the flow departs at 0, 4 and 8 s: only the first two are measured, and the run goes on
+    # until both have arrived (not until the scenario's end)
+    res = run(
+        RunConfig(scenario=scenario, controller="none", seed=1, out=tmp_path / "m",
+                  cv_types=frozenset({"cv"}), progress=False, measure_until_s=6.0,
+                  end_s=900.0),
+    )  # fmt: skip
+    with (tmp_path / "m" / "cv.csv").open() as fh:
+        rows = list(csv.DictReader(fh))
+    assert sorted(r["vehicle_id"] for r in rows) == ["cv_eb.0", "cv_eb.1"]
+    assert all(r["finished"] == "1" and float(r["depart_s"]) < 6.0 for r in rows)
+    assert res.sim_s == pytest.approx(max(float(r["arrival_s"]) for r in rows), abs=0.5)
+
+
+def test_an_advisory_is_released_inside_a_junction(tmp_path: Path, scenario: Scenario) -> None:
+    # every CV is held at 6 m/s on its approaches; inside a junction it drives on its own
+    fake = FakeSession()
+    fake.silent_after = 10**6
+
+    @contextmanager
+    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
+        yield fake
+
+    fcd = tmp_path / "fcd.xml"
+    run(
+        RunConfig(scenario=scenario, controller="cloud", seed=1, out=tmp_path / "j",
+                  cv_types=frozenset({"cv"}), progress=False, end_s=200.0,
+                  sumo_args=("--fcd-output", str(fcd))),
+        factory,  # type: ignore[arg-type]
+    )  # fmt: skip
+    import xml.etree.ElementTree as ET
+
+    inside: list[float] = []
+    outside: list[float] = []
+    for step in ET.parse(fcd).getroot().iter("timestep"):
+        t = float(step.get("time", "0"))
+        for v in step.iter("vehicle"):
+            if not str(v.get("id")).startswith("cv_eb") or t < 15.0:
+                continue
+            speed = float(v.get("speed", "0"))
+            (inside if str(v.get("lane")).startswith(":") else outside).append(speed)
+    held = [v for v in outside if abs(v - ADVISED) < 0.1]
+    assert outside and len(held) > 0.8 * len(outside)  # held on the approach lanes
+    assert inside and max(inside) > ADVISED + 0.3  # released in the junction

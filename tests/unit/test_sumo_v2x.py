@@ -277,3 +277,10 @@ def test_upcoming_events_match_sumo_in_bologna() -> None:
         _observe_events(sids, 130.0)
     finally:
         libsumo.close()
+
+
+def test_a_teleporting_vehicle_sends_no_bsm() -> None:
+    from cvadvisory.sumo.v2x import INVALID_DOUBLE, on_road
+
+    assert on_road((10.0, -5.0), -7.5)
+    assert not on_road((INVALID_DOUBLE, INVALID_DOUBLE), INVALID_DOUBLE)

@@ -352,6 +352,21 @@ class AdvisoryParams(_Strict):
     # A free vehicle below the limit with another close behind it is advised the limit (paper
     # case I: S_max) instead of leading its platoon at its own pace.
     lead_at_limit: bool = True
+    # Every free vehicle below the limit is advised the limit (case I), not only one with
+    # another close behind it.
+    free_at_limit: bool = True
+    # A vehicle that cannot make the next green (planned into a later window: the queue ahead
+    # of it does not clear in one cycle) is left free: it stops in the queue anyway, and holding
+    # it back upstream only wastes the storage and green it could use.
+    free_beyond_next_green: bool = True
+    # On a lane whose queue does not clear in the next green (a vehicle planned into a later
+    # window) no vehicle is held at its launch point (red_approach_decel acts as 0 there): on a
+    # saturated lane the storage and the green the held vehicle leaves empty are lost.
+    hold_only_unsaturated: bool = True
+    # A vehicle within this distance of its MAP lane's upstream end (just through the junction
+    # behind it) is not restricted: slowing it there throttles the discharge of that junction,
+    # the vehicles still crossing it behind (0: off).
+    entry_buffer_m: Annotated[float, Strict(), Field(ge=0.0, le=10_000.0)] = 120.0
     # Case II followers' arrival caps keep the eq 14 floor of their leader (no crawling: below
     # it they close up and queue as drivers do); False: caps may go down to 0.
     follower_floor: bool = True

@@ -157,7 +157,7 @@ def plan_intersection(
         if windows is None:
             windows = green_windows(spat, lane.signal_group, params.max_green_windows)
             windows_of[lane.signal_group] = windows
-        for pl in form_platoons(
+        lane_platoons = form_platoons(
             spat.signal_id,
             tick,
             lane.lane_id,
@@ -166,14 +166,17 @@ def plan_intersection(
             vehicles,
             windows,
             params,
-        ):
+            lane.length,
+        )
+        lp = _lane_params(lane_platoons, params)
+        for pl in lane_platoons:
             platoons.append(pl)
             if not pl.restricted:
-                leaders.extend(_free(pl, spat.signal_id, tick, issued, valid, params))
+                leaders.extend(_free(pl, spat.signal_id, tick, issued, valid, lp))
                 continue
             lead = pl.leader
             speed, status = leader_speed(
-                lead.distance, lead.speed, pl.speed_limit, pl.window, pl.target_arrival_s, params
+                lead.distance, lead.speed, pl.speed_limit, pl.window, pl.target_arrival_s, lp
             )
             leaders.append(
                 Advisory(
@@ -203,10 +206,10 @@ def plan_intersection(
                         leader=_state(lead),
                         leader_advisory=speed,
                         followers=tuple(
-                            _state(f, _arrival_cap(pl, j, params))
+                            _state(f, _arrival_cap(pl, j, lp))
                             for j, f in enumerate(pl.followers, start=1)
                         ),
-                        params=params,
+                        params=lp,
                     )
                 )
     return IntersectionPlan(
@@ -220,6 +223,14 @@ def plan_intersection(
     )
 
 
+def _lane_params(platoons: Sequence[Platoon], params: AdvisoryParams) -> AdvisoryParams:
+    """The lane's parameters: no launch-point holds on a saturated lane (see AdvisoryParams)."""
+    saturated = any(pl.window >= 2 for pl in platoons)
+    if params.hold_only_unsaturated and params.red_approach_decel > 0.0 and saturated:
+        return params.model_copy(update={"red_approach_decel": 0.0})
+    return params
+
+
 def _free(
     pl: Platoon, signal_id: str, tick: int, issued: float, valid: float, params: AdvisoryParams
 ) -> list[Advisory]:
@@ -230,9 +241,12 @@ def _free(
     vs = pl.vehicles
     held = [False] * len(vs)
     if params.lead_at_limit:
-        for j in range(len(vs) - 1):
-            headway = (vs[j + 1].distance - vs[j].distance) / max(vs[j + 1].speed, 0.1)
-            held[j] = vs[j].speed < pl.speed_limit - 0.5 and headway <= params.discharge_headway_s
+        for j in range(len(vs) - (0 if params.free_at_limit else 1)):
+            nxt = vs[j + 1] if j + 1 < len(vs) else None
+            headway = (nxt.distance - vs[j].distance) / max(nxt.speed, 0.1) if nxt else float("inf")
+            held[j] = vs[j].speed < pl.speed_limit - 0.5 and (
+                params.free_at_limit or headway <= params.discharge_headway_s
+            )
     return [
         Advisory(
             vehicle_id=v.vehicle_id,

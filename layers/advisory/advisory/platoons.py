@@ -263,6 +263,7 @@ def plan_lane(
     windows: Sequence[GreenWindow],
     params: AdvisoryParams,
     lengths: ArrayLike | None = None,
+    path_length: float = float("inf"),
 ) -> LanePlan:
     """Target arrival and window of each vehicle of one lane, given nearest first."""
     d = np.asarray(distances, dtype=np.float64)
@@ -302,6 +303,10 @@ def plan_lane(
         else:
             limited = a > c + params.free_slack_s
             prev_own = a if limited else c
+        if params.free_beyond_next_green and windows[w].k >= 2:
+            limited = False
+        if path_length - float(d[j]) < params.entry_buffer_m:
+            limited = False
         restricted.append(limited or not params.free_vehicles)
         w_idx.append(w)
         targets.append(a)
@@ -320,6 +325,7 @@ def form_platoons(
     vehicles: Sequence[MatchedVehicle],
     windows: Sequence[GreenWindow],
     params: AdvisoryParams,
+    path_length: float = float("inf"),
 ) -> tuple[Platoon, ...]:
     """Split one lane's vehicles (any order; sorted here nearest first) into platoons."""
     if not vehicles:
@@ -332,6 +338,7 @@ def form_platoons(
         windows,
         params,
         [v.length for v in ordered],
+        path_length,
     )
     groups: list[list[int]] = []
     for j in range(len(ordered)):

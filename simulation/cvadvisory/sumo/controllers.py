@@ -35,7 +35,7 @@ from advisory.messages import Advisory, IntersectionMap, SolverStatus
 
 from ..cloud.api import CloudSession, TickTiming
 from .maps import approach_length
-from .v2x import SignalProgram, build_bsm
+from .v2x import SignalProgram, build_bsm, on_road
 
 MPH = 0.44704
 GLOSA_MIN_OFFSET_MPS = 10.0 * MPH
@@ -73,6 +73,11 @@ T = TypeVar("T")
 # What a cloud call raises once its client's retries are spent (RuntimeError: the bounded
 # UnprocessedItems/UnprocessedKeys retries of the batch calls).
 CLOUD_ERRORS = (BotoCoreError, ClientError, RuntimeError)
+
+
+def in_junction(values: Mapping[int, Any]) -> bool:
+    """Whether a CV's subscription values put it on a junction's internal lane."""
+    return str(values.get(tc.VAR_LANE_ID, "")).startswith(":")
 
 
 def glosa_options(maps: Sequence[IntersectionMap]) -> list[str]:
@@ -161,6 +166,13 @@ class CloudAdvisor:
         self._set_speed(vid, -1.0)
         if self._allow_speed is not None:
             self._allow_speed(vid, -1.0)
+
+    def leave_junctions(self, values: Mapping[str, Mapping[int, Any]]) -> None:
+        """Release every applied advisory of a vehicle inside a junction: an advisory is for
+        the approach up to the stop line, and a held speed (above all a speed-up past the
+        limit) must not carry a vehicle through a turn (values: subscription results)."""
+        for vid in [v for v in self.active if in_junction(values.get(v, {}))]:
+            self._release(vid)
 
     def expire(self, sim_t: float) -> None:
         """Release every applied advisory whose validity ended before ``sim_t``."""
@@ -280,7 +292,7 @@ class CloudAdvisor:
                 lengths.get(vid, 5.0),
             )
             for vid, r in cvs.items()
-            if vid in self.enrolled
+            if vid in self.enrolled and on_road(r[tc.VAR_POSITION], r[tc.VAR_ACCELERATION])
         ]
         self._remove_departed()
         t_up = time.perf_counter()
@@ -318,7 +330,7 @@ class CloudAdvisor:
         for vid in cvs:
             adv = down.value.get(vid)
             until = self.valid_until_sim(adv) if adv is not None else None
-            if adv is None or until is None or until < sim_t:
+            if adv is None or until is None or until < sim_t or in_junction(cvs[vid]):
                 if vid in self.active:
                     self._release(vid)
                 continue

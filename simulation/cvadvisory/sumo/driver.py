@@ -50,7 +50,14 @@ Pacing = Literal["lockstep", "realtime"]
 SessionFactory = Callable[[Sequence[str]], AbstractContextManager[CloudSession]]
 
 LEADER_RANGE_M = 50.0  # TTC <= 2 s needs gap <= 2 * closing speed (< 2 * 15.6 m/s)
-_CV_VARS = (tc.VAR_SPEED, tc.VAR_POSITION, tc.VAR_ANGLE, tc.VAR_ACCELERATION, tc.VAR_LEADER)
+_CV_VARS = (
+    tc.VAR_SPEED,
+    tc.VAR_POSITION,
+    tc.VAR_ANGLE,
+    tc.VAR_ACCELERATION,
+    tc.VAR_LEADER,
+    tc.VAR_LANE_ID,
+)
 
 
 @dataclass(frozen=True)
@@ -72,6 +79,10 @@ class RunConfig:
     progress: bool = True
     begin_s: float | None = None  # None: the scenario's
     end_s: float | None = None  # None: the scenario's (none there: until the network is empty)
+    # measure only the CVs that depart before this time; the run goes on (demand and advice
+    # included) until they have all arrived, so a slower controller is not measured on its
+    # survivors. None: every CV that departs before the end
+    measure_until_s: float | None = None
     transport: str = ""
     apply: Literal["setspeed", "slowdown"] = "slowdown"
     map_range_m: float = DEFAULT_RANGE_M  # advisory range: how far upstream MAP lanes reach
@@ -206,7 +217,10 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
         cmd += ["--start", "true", "--quit-on-end", "true"]
     cmd += extra
     cmd += list(cfg.sumo_args)
-    expected = demand.expected_count(cv_types, begin_s, end_s)
+    window_end = end_s if cfg.measure_until_s is None else cfg.measure_until_s
+    if end_s is not None:
+        window_end = min(window_end, end_s) if window_end is not None else end_s
+    expected = demand.expected_count(cv_types, begin_s, window_end)
     glosa_checked = 0
     steps_per_tick = max(1, round(cfg.period_s / cfg.step_length_s))
 
@@ -282,8 +296,9 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                             )
                         glosa_checked += 1
                     veh.subscribe(vid, _CV_VARS, 0.0, 1e9, {tc.VAR_LEADER: LEADER_RANGE_M})
-                    horizon.depart(vid, sim_t)
-                    collector.add(vid, vtype, veh.getMinGap(vid))
+                    if cfg.measure_until_s is None or sim_t < cfg.measure_until_s:
+                        horizon.depart(vid, sim_t)
+                        collector.add(vid, vtype, veh.getMinGap(vid))
                     if cfg.controller == "none-obey":
                         veh.setSpeedFactor(vid, OBEY_SPEED_FACTOR)
                     lengths[vid] = veh.getLength(vid)
@@ -304,12 +319,14 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                     advisor.forget(vid)
                 if speed_up is not None:
                     speed_up.forget(vid)
+
             res = veh.getAllSubscriptionResults()
             speeds = {v: r[tc.VAR_SPEED] for v, r in res.items()}
             leaders = {v: r[tc.VAR_LEADER] for v, r in res.items() if tc.VAR_LEADER in r}
             collector.step(sim_t, speeds, leaders)
             if advisor is not None:
                 advisor.expire(sim_t)
+                advisor.leave_junctions(res)
                 if step % steps_per_tick == 0:
                     present = [v for v in leaders if v in connected]
                     if present:
@@ -328,8 +345,9 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                         signal_rows.extend(sig)
                         ticks += 1
                         for row in rows:
-                            if row["applied"]:
-                                collector.vehicles[str(row["vehicle_id"])].advised_ticks += 1
+                            m = collector.vehicles.get(str(row["vehicle_id"]))
+                            if row["applied"] and m is not None:
+                                m.advised_ticks += 1
                     if cfg.pacing == "realtime":
                         lag = sim_t - (time.perf_counter() - wall0)
                         if lag > 0:
@@ -340,6 +358,12 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                 break
             if end_s is not None and sim_t >= end_s:
                 break
+            if (
+                cfg.measure_until_s is not None
+                and sim_t >= cfg.measure_until_s
+                and not horizon.en_route
+            ):
+                break  # every measured CV has arrived
             if ts.simulation.getMinExpectedNumber() == 0:
                 break
         if advisor is not None:

@@ -22,6 +22,14 @@ from advisory.messages import (
 
 from .intersections import ProgramPhase, green_links, link_class, plan_from_phases
 
+# What TraCI reports for a vehicle that is not on the road (teleporting across a jam)
+INVALID_DOUBLE = -1073741824.0
+
+
+def on_road(position: tuple[float, float], accel: float) -> bool:
+    """False for a vehicle SUMO is teleporting: it has no position to report, so no BSM."""
+    return min(position[0], position[1], accel) > INVALID_DOUBLE / 2.0
+
 
 def build_bsm(
     vehicle_id: str,
