@@ -151,8 +151,6 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     run(cfg, factory if controller == "cloud" else None)  # type: ignore[arg-type]
     with (Path(out) / "cv.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if r["finished"] == "1"]
-    if depart_before is not None:
-        rows = [r for r in rows if float(r["depart_s"]) < depart_before]
     means = [statistics.fmean(float(r[k]) for r in rows) if rows else float("nan") for k in KEYS]
     extra = {"cvs": len(rows), "status": dict(session.status), "tasks": session.tasks,
              "qp_ms": 1000.0 * session.qp_s / max(1, session.tasks)}  # fmt: skip

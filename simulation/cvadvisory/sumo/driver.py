@@ -217,9 +217,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
         cmd += ["--start", "true", "--quit-on-end", "true"]
     cmd += extra
     cmd += list(cfg.sumo_args)
-    window_end = end_s if cfg.measure_until_s is None else cfg.measure_until_s
-    if end_s is not None:
-        window_end = min(window_end, end_s) if window_end is not None else end_s
+    window_end = min((t for t in (end_s, cfg.measure_until_s) if t is not None), default=None)
     expected = demand.expected_count(cv_types, begin_s, window_end)
     glosa_checked = 0
     steps_per_tick = max(1, round(cfg.period_s / cfg.step_length_s))
