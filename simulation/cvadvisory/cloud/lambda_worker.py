@@ -281,13 +281,20 @@ def _worker_main(config: dict[str, Any]) -> int:
             float(msg["deadline"]),
             log_stream=log_stream,
         )
-        print(f"START RequestId: {rid} Version: $LATEST", flush=True)
+        _platform_line(f"START RequestId: {rid} Version: $LATEST")
         t0 = time.perf_counter()
         reply = run_handler(handler, msg["payload"], ctx)
         ms = (time.perf_counter() - t0) * 1000.0
-        print(f"END RequestId: {rid}", flush=True)
-        print(f"REPORT RequestId: {rid}\tDuration: {ms:.2f} ms", flush=True)
+        _platform_line(f"END RequestId: {rid}")
+        _platform_line(f"REPORT RequestId: {rid}\tDuration: {ms:.2f} ms")
         conn.send_bytes(json.dumps(reply).encode())
+
+
+def _platform_line(text: str) -> None:
+    """One write per line: the workers share one unbuffered log file (O_APPEND), and print()
+    writes the text and its newline separately, so another worker's line could land between."""
+    sys.stdout.write(text + "\n")
+    sys.stdout.flush()
 
 
 if __name__ == "__main__":
