@@ -117,7 +117,7 @@ class DirectSession:
 
 
 Job = tuple[Any, ...]  # scenario, group, sumocfg, seed, controller, out, params, cv types,
-# begin, end, speed-up, depart-before
+# begin, end, speed-up, depart-before, apply, merge-free
 
 
 def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
@@ -125,6 +125,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     begin, end, up = job[8:11]
     depart_before = job[11] if len(job) > 11 else None
     apply = job[12] if len(job) > 12 else "slowdown"
+    merge_free = job[13] if len(job) > 13 else True
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
@@ -147,6 +148,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
         measure_until_s=depart_before,
         speed_up=up,
         apply=apply,
+        merge_free=merge_free,
     )
     run(cfg, factory if controller == "cloud" else None)  # type: ignore[arg-type]
     with (Path(out) / "cv.csv").open() as fh:
@@ -184,6 +186,11 @@ def main(argv: list[str]) -> int:
         "--depart-before", type=float, default=None, help="measure only CVs departing earlier (s)"
     )
     ap.add_argument("--apply", default="slowdown", choices=("slowdown", "setspeed"))
+    ap.add_argument(
+        "--apply-while-merging",
+        action="store_true",
+        help="apply advisories to CVs that must still change lanes (RunConfig.merge_free=False)",
+    )
     ap.add_argument("--json", type=Path, default=None, help="append the results to this file")
     ap.add_argument("--label", default="")
     ap.add_argument(
@@ -209,7 +216,8 @@ def main(argv: list[str]) -> int:
                     out = tmp / f"{scen}_{group}_{seed}_{c}"
                     jobs.append((scen, group, cfg, seed, c, str(out), params.model_dump_json(),
                                  cvt, args.begin, args.end, not args.no_speed_up,
-                                 args.depart_before, args.apply))  # fmt: skip
+                                 args.depart_before, args.apply,
+                                 not args.apply_while_merging))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():

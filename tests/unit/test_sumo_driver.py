@@ -305,3 +305,67 @@ def test_an_advisory_is_released_inside_a_junction(tmp_path: Path, scenario: Sce
     held = [v for v in outside if abs(v - ADVISED) < 0.1]
     assert outside and len(held) > 0.8 * len(outside)  # held on the approach lanes
     assert inside and max(inside) > ADVISED + 0.3  # released in the junction
+
+
+MERGE_ROUTES = """<routes>
+  <vType id="cv" accel="2.6" decel="4.5" sigma="0" length="5" minGap="2" speedFactor="1"/>
+  <vType id="bg" accel="2.6" decel="4.5" sigma="0" length="5" minGap="2" speedFactor="1"
+         maxSpeed="6"/>
+  <flow id="blockers" type="bg" begin="0" number="100" period="1" departLane="1"
+        departSpeed="max"><route edges="W_J1 J1_J2"/></flow>
+  <vehicle id="merger" type="cv" depart="20" departLane="0" departSpeed="max">
+    <route edges="W_J1 J1_N1"/></vehicle>
+  <vehicle id="straight" type="cv" depart="30" departLane="best" departSpeed="max">
+    <route edges="W_J1 J1_J2"/></vehicle>
+</routes>
+"""
+
+
+@pytest.mark.parametrize("merge_free", [True, False])
+def test_a_cv_merging_for_its_route_drives_by_itself(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, merge_free: bool
+) -> None:
+    # "merger" departs in the right lane but turns left at J1: it must change lanes, and a
+    # dense stream beside it at its advised 6 m/s keeps it from doing so; "straight" never
+    # has to change
+    import cvadvisory.sumo.driver as driver
+
+    wants: dict[str, list[tuple[float, bool]]] = {}
+    real = driver.needs_route_lane_change
+
+    def spy(vehicle: object, vid: str) -> bool:
+        got = real(vehicle, vid)
+        wants.setdefault(vid, []).append((vehicle.getLanePosition(vid), got))  # type: ignore[attr-defined]
+        return got
+
+    monkeypatch.setattr(driver, "needs_route_lane_change", spy)
+    routes = tmp_path / "merge.rou.xml"
+    routes.write_text(MERGE_ROUTES)
+    sc = Scenario(name="merge", net=ensure_corridor_net(), routes=(routes,), end_s=200.0)
+    fake = FakeSession()
+    fake.silent_after = 10**6
+
+    @contextmanager
+    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
+        yield fake
+
+    out = tmp_path / "m"
+    run(
+        RunConfig(scenario=sc, controller="cloud", seed=1, out=out, cv_types=frozenset({"cv"}),
+                  progress=False, merge_free=merge_free),
+        factory,  # type: ignore[arg-type]
+    )  # fmt: skip
+    with (out / "ticks.csv").open() as fh:
+        applied = [(r["vehicle_id"], r["applied"] == "1") for r in csv.DictReader(fh)]
+    if not merge_free:
+        assert not wants  # the rule is off: SUMO is never asked
+        assert all(a for _, a in applied)
+        return
+    assert any(w for _, w in wants["merger"])  # it had to change lanes
+    assert not any(w for _, w in wants["straight"])
+    # every tick it wanted to merge it was left alone; once in its lane it followed again
+    merging = [w for _, w in wants["merger"]]
+    merger_applied = [a for v, a in applied if v == "merger"]
+    assert merger_applied == [not w for w in merging]
+    assert any(merger_applied) and not all(merger_applied)
+    assert all(a for v, a in applied if v == "straight")

@@ -109,6 +109,7 @@ class CloudAdvisor:
         period_s: float = 1.0,
         allow_speed: Callable[[str, float], None] | None = None,
         desired_speed: Callable[[str], float] | None = None,
+        merging: Callable[[str], bool] | None = None,
         clock: Callable[[], float] = time.time,
     ) -> None:
         self.session = session
@@ -129,6 +130,10 @@ class CloudAdvisor:
         # desired_speed(v): the driver's own desired speed now; a case I advisory (the limit)
         # does not slow a driver who is faster anyway (None: it does, as the paper applies it).
         self._desired_speed = desired_speed
+        # merging(v): v's lane does not lead along its route, it has to change lanes. Until it
+        # has, it drives by itself, as a driver does: a TraCI speed command would replace the
+        # speed SUMO's lane-change model picks to reach a gap (docs/STUDY.md, "Merging CVs").
+        self._merging = merging
         self.active: dict[str, float] = {}  # vehicle -> valid_until (sim s) of its advisory
         # (signal, tick) -> simulation time its SPaT was put at: how advisories map to sim time
         self.sim_of_tick: dict[tuple[str, int], float] = {}
@@ -344,8 +349,12 @@ class CloudAdvisor:
                 and self._desired_speed is not None
                 and self._desired_speed(vid) >= adv.speed - 1e-6
             )
-            applied = vid in compliant and not free
-            if free and vid in self.active:
+            applied = (
+                vid in compliant
+                and not free
+                and not (self._merging is not None and self._merging(vid))
+            )
+            if not applied and vid in self.active:
                 self._release(vid)
             elif applied and self._slow_down is not None:
                 if self._allow_speed is not None:

@@ -20,6 +20,7 @@ import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import AbstractContextManager, ExitStack
 from dataclasses import asdict, dataclass, field
+from functools import partial
 from pathlib import Path
 from typing import Any, Literal
 
@@ -89,6 +90,9 @@ class RunConfig:
     # a compliant CV follows an advisory above its own desired speed too (up to the advised
     # speed, which never exceeds the limit); False: advisories only slow vehicles down
     speed_up: bool = True
+    # a CV whose lane does not lead along its route drives by itself until it has changed
+    # lanes (False: the advisory is applied throughout, overriding SUMO's merging speed)
+    merge_free: bool = True
     sumo_args: tuple[str, ...] = ()  # extra SUMO options (e.g. an --fcd-output for a trace)
 
 
@@ -102,6 +106,16 @@ class RunResult:
     ticks: int
     advisories_applied: int
     meta: dict[str, Any] = field(default_factory=dict)
+
+
+def needs_route_lane_change(vehicle: Any, vid: str) -> bool:
+    """Whether the vehicle's lane does not lead on along its route (SUMO's best-lanes offset of
+    its current lane is not 0): it has to change lanes, blocked or not yet begun."""
+    lane = vehicle.getLaneID(vid)
+    for best in vehicle.getBestLanes(vid):
+        if best[0] == lane:
+            return int(best[3]) != 0
+    return False
 
 
 class SpeedUp:
@@ -267,6 +281,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                 period_s=cfg.period_s,
                 allow_speed=speed_up.allow if speed_up is not None else None,
                 desired_speed=speed_up.desired if speed_up is not None else None,
+                merging=partial(needs_route_lane_change, ts.vehicle) if cfg.merge_free else None,
             )
             for sid in advisor.programs:
                 ts.trafficlight.subscribe(sid, [tc.TL_CURRENT_PHASE, tc.TL_NEXT_SWITCH])
