@@ -182,6 +182,11 @@ Parameters:
     Default: "true"
     AllowedValues: ["true", "false"]
     Description: HOLD_ONLY_UNSATURATED, no vehicle is held at its launch point on a lane whose queue does not clear in the next green.
+  AdviseUnsaturatedOnly:
+    Type: String
+    Default: "true"
+    AllowedValues: ["true", "false"]
+    Description: ADVISE_UNSATURATED_ONLY, while any lane of an intersection is saturated (a vehicle planned beyond the next green) its vehicles are all left free.
   EntryBufferM:
     Type: Number
     Default: 120
@@ -285,6 +290,7 @@ Globals:
         FREE_BEYOND_NEXT_GREEN: !Ref FreeBeyondNextGreen
         HOLD_ONLY_UNSATURATED: !Ref HoldOnlyUnsaturated
         ENTRY_BUFFER_M: !Ref EntryBufferM
+        ADVISE_UNSATURATED_ONLY: !Ref AdviseUnsaturatedOnly
         POWERTOOLS_METRICS_NAMESPACE: CVAdvisory
         POWERTOOLS_LOG_LEVEL: !Ref LogLevel
 

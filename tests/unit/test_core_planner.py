@@ -142,7 +142,10 @@ def test_no_launch_point_hold_on_a_saturated_lane() -> None:
     lane = imap.approaches[0].lanes[0].lane_id
     # main red 30 s more: a leader 60 m out would reach even its launch point far too early
     s = spat(main=(SignalState.RED, 30.0), side=(SignalState.GREEN, 24.0))
-    base = AdvisoryParams(entry_buffer_m=0.0, free_beyond_next_green=False)
+    # the lane-level rule alone (a saturated intersection frees everyone: the next test)
+    base = AdvisoryParams(
+        entry_buffer_m=0.0, free_beyond_next_green=False, advise_unsaturated_only=False
+    )
     one = [bsm_on(imap, lane, 60.0, 10.0, "lead")]
     # a queue behind it that the next green (50 s at 2 s headways) cannot clear
     queue = one + [bsm_on(imap, lane, 70.0 + 7.5 * i, 0.0, f"q{i}") for i in range(30)]
@@ -168,3 +171,27 @@ def test_free_at_limit_advises_every_slow_free_vehicle_the_limit() -> None:
     fal = PARAMS.model_copy(update={"free_at_limit": True})
     (adv,) = plan_intersection(s, imap, alone, fal).advisories
     assert adv.status is SolverStatus.CASE_I and adv.speed == pytest.approx(S_MAX)
+
+
+def test_a_saturated_intersection_leaves_every_vehicle_free() -> None:
+    imap = four_way_map()
+    main = imap.approaches[0].lanes[0].lane_id
+    side = next(a for a in imap.approaches if a.lanes[0].signal_group != "main").lanes[0]
+    s = spat(main=(SignalState.RED, 30.0), side=(SignalState.RED, 20.0))
+    # a vehicle on the side street the advice would slow for its next green
+    lone = [bsm_on(imap, side.lane_id, 150.0, 13.0, "side")]
+    # and a queue on the main street that the next green (50 s at 2 s headways) cannot clear
+    queue = [bsm_on(imap, main, 20.0 + 7.5 * i, 0.0, f"q{i}") for i in range(30)]
+    on = AdvisoryParams(entry_buffer_m=0.0)
+    base = on.model_copy(update={"advise_unsaturated_only": False})
+
+    def statuses(bsms: list[BSM], params: AdvisoryParams) -> dict[str, SolverStatus]:
+        return {a.vehicle_id: a.status for a in plan_intersection(s, imap, bsms, params).advisories}
+
+    assert statuses(lone, on)["side"] is not SolverStatus.FREE  # unsaturated: advised
+    assert statuses(lone + queue, base)["side"] is not SolverStatus.FREE  # the rule off
+    saturated = plan_intersection(s, imap, lone + queue, on)
+    assert any(pl.window >= 2 for pl in saturated.platoons)
+    assert not saturated.tasks
+    assert {a.status for a in saturated.advisories} == {SolverStatus.FREE}
+    assert len(saturated.advisories) == 31  # every vehicle still gets its (free) advisory

@@ -367,6 +367,11 @@ class AdvisoryParams(_Strict):
     # behind it) is not restricted: slowing it there throttles the discharge of that junction,
     # the vehicles still crossing it behind (0: off).
     entry_buffer_m: Annotated[float, Strict(), Field(ge=0.0, le=10_000.0)] = 120.0
+    # While any lane of the intersection is saturated (a vehicle planned beyond the next green)
+    # every vehicle of the intersection is left free, none led at the limit: where queues do not
+    # clear, the advice reorders who gets the scarce green (lane changers, spillback into the
+    # junction upstream) and a saturated network pays for it every cycle (docs/TUNING.md).
+    advise_unsaturated_only: bool = True
     # Case II followers' arrival caps keep the eq 14 floor of their leader (no crawling: below
     # it they close up and queue as drivers do); False: caps may go down to 0.
     follower_floor: bool = True

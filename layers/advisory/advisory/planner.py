@@ -23,7 +23,7 @@ from __future__ import annotations
 
 from collections import OrderedDict
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from .leader import case_ii_speed, leader_speed
 from .mapmatch import MatchedVehicle, PreparedMap
@@ -149,6 +149,7 @@ def plan_intersection(
     leaders: list[Advisory] = []
     tasks: list[PlatoonTask] = []
     windows_of: dict[str, tuple[GreenWindow, ...]] = {}
+    planned: list[tuple[Platoon, ...]] = []
     for lane in pm.lanes:
         vehicles = by_lane.get(lane.lane_id)
         if not vehicles:
@@ -157,18 +158,25 @@ def plan_intersection(
         if windows is None:
             windows = green_windows(spat, lane.signal_group, params.max_green_windows)
             windows_of[lane.signal_group] = windows
-        lane_platoons = form_platoons(
-            spat.signal_id,
-            tick,
-            lane.lane_id,
-            lane.signal_group,
-            lane.speed_limit,
-            vehicles,
-            windows,
-            params,
-            lane.length,
+        planned.append(
+            form_platoons(
+                spat.signal_id,
+                tick,
+                lane.lane_id,
+                lane.signal_group,
+                lane.speed_limit,
+                vehicles,
+                windows,
+                params,
+                lane.length,
+            )
         )
+    saturated = any(pl.window >= 2 for lane_platoons in planned for pl in lane_platoons)
+    for lane_platoons in planned:
         lp = _lane_params(lane_platoons, params)
+        if saturated and params.advise_unsaturated_only:
+            lp = lp.model_copy(update={"free_at_limit": False, "lead_at_limit": False})
+            lane_platoons = tuple(replace(pl, restricted=False) for pl in lane_platoons)
         for pl in lane_platoons:
             platoons.append(pl)
             if not pl.restricted:
