@@ -58,8 +58,13 @@ SHORT = ("stopped", "travel", "loss", "TIT", "fuel")
 class DirectSession:
     """CloudSession stand-in that runs the core synchronously (tuning only)."""
 
-    def __init__(self, params: AdvisoryParams, signals: Sequence[str]) -> None:
+    def __init__(
+        self, params: AdvisoryParams, signals: Sequence[str], withhold: Sequence[str] = ()
+    ) -> None:
         self.params = params
+        # diagnosis: no advice for vehicles on lanes whose id starts with one of these
+        # (a signal id followed by "/" withholds a whole signal's advice)
+        self.withhold = tuple(withhold)
         self.names = ResourceNames(
             "-", "-", "-", "-", "-", "-", "-", "-", 500.0, {s: "-" for s in signals}
         )
@@ -91,10 +96,18 @@ class DirectSession:
         plan = plan_intersection(
             spat, self.maps[spat.signal_id], list(self.bsms.values()), self.params
         )
+        if f"{spat.signal_id}/" in self.withhold:
+            return Timed(time.time(), 0.0)
+        held = {pl.lane_id for pl in plan.platoons if pl.lane_id.startswith(self.withhold)}
+        skip = {v.vehicle_id for pl in plan.platoons if pl.lane_id in held for v in pl.vehicles}
         for a in plan.advisories:
+            if a.vehicle_id in skip:
+                continue
             self.adv[a.vehicle_id] = a
             self.status[a.status.value] += 1
         for task in plan.tasks:
+            if task.lane_id in held:
+                continue
             t = time.perf_counter()
             advs = optimize_platoon(task)
             self.qp_s += time.perf_counter() - t
@@ -117,7 +130,7 @@ class DirectSession:
 
 
 Job = tuple[Any, ...]  # scenario, group, sumocfg, seed, controller, out, params, cv types,
-# begin, end, speed-up, depart-before, apply, merge-free
+# begin, end, speed-up, depart-before, apply, merge-free, withheld lanes
 
 
 def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
@@ -126,10 +139,11 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     depart_before = job[11] if len(job) > 11 else None
     apply = job[12] if len(job) > 12 else "slowdown"
     merge_free = job[13] if len(job) > 13 else True
+    withhold = job[14] if len(job) > 14 else ()
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
-    session = DirectSession(params, signals)
+    session = DirectSession(params, signals, withhold)
 
     @contextmanager
     def factory(signal_ids: Sequence[str]) -> Iterator[DirectSession]:
@@ -191,6 +205,12 @@ def main(argv: list[str]) -> int:
         action="store_true",
         help="apply advisories to CVs that must still change lanes (RunConfig.merge_free=False)",
     )
+    ap.add_argument(
+        "--withhold",
+        default="",
+        help="diagnosis: no advice on lanes whose id starts with one of these (comma-separated; "
+        "SIGNAL/ for a whole signal)",
+    )
     ap.add_argument("--json", type=Path, default=None, help="append the results to this file")
     ap.add_argument("--label", default="")
     ap.add_argument(
@@ -217,7 +237,8 @@ def main(argv: list[str]) -> int:
                     jobs.append((scen, group, cfg, seed, c, str(out), params.model_dump_json(),
                                  cvt, args.begin, args.end, not args.no_speed_up,
                                  args.depart_before, args.apply,
-                                 not args.apply_while_merging))  # fmt: skip
+                                 not args.apply_while_merging,
+                                 tuple(w for w in args.withhold.split(",") if w)))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():
