@@ -187,6 +187,12 @@ Parameters:
     Default: "true"
     AllowedValues: ["true", "false"]
     Description: ADVISE_UNSATURATED_ONLY, while any lane of an intersection is saturated (a vehicle planned beyond the next green) its vehicles are all left free.
+  SaturationHoldCycles:
+    Type: Number
+    Default: 1
+    MinValue: 0
+    MaxValue: 100
+    Description: SATURATION_HOLD_CYCLES, an intersection found saturated counts as saturated for this many of its cycles after (0 = only the ticks that find it).
   EntryBufferM:
     Type: Number
     Default: 120
@@ -291,6 +297,7 @@ Globals:
         HOLD_ONLY_UNSATURATED: !Ref HoldOnlyUnsaturated
         ENTRY_BUFFER_M: !Ref EntryBufferM
         ADVISE_UNSATURATED_ONLY: !Ref AdviseUnsaturatedOnly
+        SATURATION_HOLD_CYCLES: !Ref SaturationHoldCycles
         POWERTOOLS_METRICS_NAMESPACE: CVAdvisory
         POWERTOOLS_LOG_LEVEL: !Ref LogLevel
 
@@ -427,7 +434,7 @@ Resources:
                 Resource: !GetAtt AdvisoryTable.Arn
               - Sid: TickRows
                 Effect: Allow
-                Action: [dynamodb:GetItem, dynamodb:PutItem]
+                Action: [dynamodb:BatchGetItem, dynamodb:PutItem]
                 Resource: !GetAtt SignalHistoryTable.Arn
               - Sid: Optimizers
                 Effect: Allow

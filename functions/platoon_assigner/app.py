@@ -335,7 +335,8 @@ def _process(record: KinesisStreamRecord, deps: Deps, batch: _Batch) -> None:
             metric=None,
         )
         return
-    assigned_from = deps.history.assigned_from(spat.signal_id, spat.tick)
+    state = deps.history.tick_state(spat.signal_id, spat.tick)
+    assigned_from = state.assigned_from
     if already_assigned(assigned_from, seq):
         seen.add(record.event_id)
         count(Metric.DUPLICATE_RECORDS)
@@ -352,7 +353,7 @@ def _process(record: KinesisStreamRecord, deps: Deps, batch: _Batch) -> None:
         tiles, spat.timestamp, params.max_bsm_age_s, until=deps.read_until(spat)
     )
     try:
-        plan = plan_intersection(spat, imap, read.bsms, params)
+        plan = plan_intersection(spat, imap, read.bsms, params, saturated_at=state.saturated_at)
     except LateTickError as err:
         count(Metric.LATE_TICKS)
         _reject("late_tick", record, str(err), metric=None)
@@ -371,6 +372,8 @@ def _process(record: KinesisStreamRecord, deps: Deps, batch: _Batch) -> None:
     written = deps.advisories.write(plan.advisories, written_at=now, ttl=ttl)
     leaders_written_at = deps.clock()
     deps.invoker.invoke_all(plan.tasks)
+    if plan.saturated:  # before the tick row: a failure here retries the whole tick
+        deps.history.mark_saturated(spat.signal_id, spat.timestamp, ttl)
     deps.history.record_tick(
         TickRecord(
             signal_id=spat.signal_id,

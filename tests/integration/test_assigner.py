@@ -7,7 +7,7 @@ from typing import Any
 import pytest
 from conftest import ASSIGNER, Cloud, fx, metric_total, read_event
 
-from advisory.messages import AdvisoryParams, Role, SPaT
+from advisory.messages import BSM, AdvisoryParams, Role, SolverStatus, SPaT
 from advisory.planner import IntersectionPlan, plan_intersection
 from advisory.tiles import tiles_for_map
 from advisory_cloud.models import (
@@ -17,7 +17,7 @@ from advisory_cloud.models import (
     location_key,
     trajectory_bucket,
 )
-from advisory_cloud.repositories import AdvisoryRepository
+from advisory_cloud.repositories import AdvisoryRepository, HistoryRepository
 from cvadvisory.synthetic import MAIN_MPS
 
 
@@ -139,9 +139,9 @@ def test_stale_and_departed_trajectories_never_reach_the_planner(
     seen: list[set[str]] = []
     real = ASSIGNER.plan_intersection
 
-    def spy(spat: SPaT, imap: Any, bsms: Any, params: AdvisoryParams) -> IntersectionPlan:
+    def spy(spat: SPaT, imap: Any, bsms: Any, params: AdvisoryParams, **kw: Any) -> Any:
         seen.append({b.vehicle_id for b in bsms})
-        return real(spat, imap, bsms, params)
+        return real(spat, imap, bsms, params, **kw)
 
     monkeypatch.setattr(ASSIGNER, "plan_intersection", spy)
     assert failures(run(cloud, read_event("assigner_kinesis.json"))) == []
@@ -253,3 +253,41 @@ def test_bad_environment_fails_the_cold_start(cloud: Cloud) -> None:
         ASSIGNER.Deps.from_env(
             cloud.assigner_env | {"A_BRK": "4.5"}, dynamodb=cloud.ddb, lambda_=cloud.lam
         )
+
+
+def test_a_saturated_tick_leaves_the_signal_free_for_a_cycle(cloud: Cloud) -> None:
+    # 30 CVs queued on EB_0: the next main green (50 s at 2 s headways) cannot clear them
+    queue = [
+        BSM(vehicle_id=f"q{i}", timestamp=fx.T0 - 0.5, x=585.0 - 7.5 * i, y=-1.6, speed=0.0,
+            heading_deg=90.0, accel=0.0)
+        for i in range(30)
+    ]  # fmt: skip
+    first = fx.j1_spat(fx.T0)
+    assert plan_intersection(first, fx.j1_map(), queue, AdvisoryParams()).saturated
+    cloud.put_bsms(queue)
+    assert failures(run(cloud, fx.kinesis_event([fx.spat_record(first, 0)]))) == []
+    history = HistoryRepository(cloud.ddb, cloud.stack.names.history_table)
+    assert history.tick_state("J1", first.tick).saturated_at == first.timestamp
+    assert history.assigned_from("J1", first.tick) is not None
+
+    def tick(t: float, seq: int) -> IntersectionPlan:
+        """Fresh fixture CVs at t (the queue's BSMs are stale by then): what the assigner
+        stored for them, and the plan the core makes of them with no saturation known."""
+        cloud.invokes.calls.clear()
+        cloud.put_bsms(fx.j1_bsms(t))
+        spat = fx.j1_spat(t)
+        assert failures(run(cloud, fx.kinesis_event([fx.spat_record(spat, seq)]))) == []
+        return plan_intersection(spat, fx.j1_map(), fx.j1_bsms(t), AdvisoryParams())
+
+    later = fx.j1_spat(fx.T0 + 30.0)
+    plan = tick(later.timestamp, 1)
+    assert plan.tasks and not plan.saturated  # unsaturated on its own: it would be advised
+    assert cloud.invokes.calls == []  # but within a cycle of the saturated tick: all free
+    stored = cloud.advisories()
+    assert {stored[a.vehicle_id]["advisory"].status for a in plan.advisories} == {SolverStatus.FREE}
+    history.mark_saturated("J1", fx.T0 - 50.0, ttl=int(fx.T0) + 3600)  # an older tick, late
+    assert history.tick_state("J1", later.tick).saturated_at == first.timestamp
+    plan = tick(fx.T0 + 30.0 + later.cycle_s, 2)  # more than a cycle after: advised again
+    assert sorted(cloud.invokes.tasks(), key=lambda t: t.platoon_id) == sorted(
+        plan.tasks, key=lambda t: t.platoon_id
+    )

@@ -21,8 +21,15 @@ from advisory_cloud.models import (
     cap_speed_limits,
     item_to_advisory,
     num,
+    tick_sort_key,
 )
-from advisory_cloud.repositories import AdvisoryRepository, AdvisoryWrite, IntersectionRepository
+from advisory_cloud.repositories import (
+    STATE_SORT_KEY,
+    AdvisoryRepository,
+    AdvisoryWrite,
+    HistoryRepository,
+    IntersectionRepository,
+)
 
 POOL = ThreadPoolExecutor(max_workers=4)
 
@@ -223,3 +230,34 @@ def test_invoker_raises_on_non_202() -> None:
         stub.add_response("invoke", {"StatusCode": 200})
         with pytest.raises(InvokeRejected):
             OptimizerInvoker(client, "opt", POOL).invoke_all(tasks)
+
+
+def test_tick_state_reads_both_rows_in_one_batch_get_and_retries_unprocessed_keys() -> None:
+    session = boto3.Session(region_name=REGION, aws_access_key_id="x", aws_secret_access_key="y")
+    client = session.client("dynamodb")
+    row = {"signal_id": {"S": "J1"}, "sk": {"S": tick_sort_key(7)}, "source_seq": {"S": "42"},
+           "assigner_done_at": {"N": "1.0"}}  # fmt: skip
+    state = {"signal_id": {"S": "J1"}, "sk": {"S": STATE_SORT_KEY}, "saturated_at": {"N": "5.5"}}
+    keys = [{"signal_id": {"S": "J1"}, "sk": {"S": k}} for k in (tick_sort_key(7), STATE_SORT_KEY)]
+    request = {"Keys": keys, "ConsistentRead": True, "ProjectionExpression": ANY}
+    slept: list[float] = []
+    with Stubber(client) as stub:
+        stub.add_response(
+            "batch_get_item",
+            {"Responses": {"h": [row]}, "UnprocessedKeys": {"h": {"Keys": keys[1:]}}},
+            {"RequestItems": {"h": request}},
+        )
+        stub.add_response(
+            "batch_get_item",
+            {"Responses": {"h": [state]}},
+            {"RequestItems": {"h": {"Keys": keys[1:]}}},  # as DynamoDB hands them back
+        )
+        stub.add_response(
+            "batch_get_item", {"Responses": {"h": []}}, {"RequestItems": {"h": request}}
+        )
+        history = HistoryRepository(client, "h", sleep=slept.append)
+        got = history.tick_state("J1", 7)
+        assert (got.assigned_from, got.saturated_at) == ("42", 5.5)
+        nothing = history.tick_state("J1", 7)  # neither row: unassigned, never saturated
+        assert (nothing.assigned_from, nothing.saturated_at) == (None, None)
+    assert len(slept) == 1

@@ -195,3 +195,39 @@ def test_a_saturated_intersection_leaves_every_vehicle_free() -> None:
     assert not saturated.tasks
     assert {a.status for a in saturated.advisories} == {SolverStatus.FREE}
     assert len(saturated.advisories) == 31  # every vehicle still gets its (free) advisory
+
+
+def test_a_saturated_intersection_stays_free_for_the_hold_after_its_queue_clears() -> None:
+    imap = four_way_map()
+    side = next(a for a in imap.approaches if a.lanes[0].signal_group != "main").lanes[0]
+    s = spat(main=(SignalState.RED, 30.0), side=(SignalState.RED, 20.0))
+    lone = [bsm_on(imap, side.lane_id, 150.0, 13.0, "side")]  # advised when nothing is saturated
+    on = AdvisoryParams(entry_buffer_m=0.0)
+    cycle = s.cycle_s
+    assert on.saturation_hold_cycles == 1.0 and cycle > 0.0
+
+    def status(saturated_at: float | None, params: AdvisoryParams = on) -> SolverStatus:
+        plan = plan_intersection(s, imap, lone, params, saturated_at=saturated_at)
+        assert not plan.saturated  # this tick alone finds no saturated lane
+        (adv,) = plan.advisories
+        return adv.status
+
+    assert status(None) is not SolverStatus.FREE
+    assert status(s.timestamp - 0.9 * cycle) is SolverStatus.FREE  # saturated within a cycle
+    assert status(s.timestamp - 1.1 * cycle) is not SolverStatus.FREE  # the hold is over
+    two = on.model_copy(update={"saturation_hold_cycles": 2.0})
+    assert status(s.timestamp - 1.1 * cycle, two) is SolverStatus.FREE
+    off = on.model_copy(update={"saturation_hold_cycles": 0.0})
+    assert status(s.timestamp - 0.1, off) is not SolverStatus.FREE
+    rule_off = on.model_copy(update={"advise_unsaturated_only": False})
+    assert status(s.timestamp - 0.1, rule_off) is not SolverStatus.FREE
+
+
+def test_a_plan_reports_whether_this_tick_found_a_saturated_lane() -> None:
+    imap = four_way_map()
+    main = imap.approaches[0].lanes[0].lane_id
+    s = spat(main=(SignalState.RED, 30.0), side=(SignalState.RED, 20.0))
+    queue = [bsm_on(imap, main, 20.0 + 7.5 * i, 0.0, f"q{i}") for i in range(30)]
+    params = AdvisoryParams(entry_buffer_m=0.0)
+    assert plan_intersection(s, imap, queue, params).saturated
+    assert not plan_intersection(s, imap, queue[:3], params).saturated

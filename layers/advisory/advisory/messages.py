@@ -372,6 +372,11 @@ class AdvisoryParams(_Strict):
     # clear, the advice reorders who gets the scarce green (lane changers, spillback into the
     # junction upstream) and a saturated network pays for it every cycle (docs/TUNING.md).
     advise_unsaturated_only: bool = True
+    # ... and for this many of its cycles after the last tick that found it saturated: the
+    # finding flickers from tick to tick (vehicles changing lanes inside a queue move the
+    # per-lane counts), and advice switched on and off each tick slows a queue's arrivals
+    # without ever getting them through the green (0: only the ticks that find it saturated).
+    saturation_hold_cycles: Annotated[float, Strict(), Field(ge=0.0, le=100.0)] = 1.0
     # Case II followers' arrival caps keep the eq 14 floor of their leader (no crawling: below
     # it they close up and queue as drivers do); False: caps may go down to 0.
     follower_floor: bool = True

@@ -68,6 +68,7 @@ class IntersectionPlan:
     advisories: tuple[Advisory, ...]  # what the assigner writes: leaders' and free vehicles'
     tasks: tuple[PlatoonTask, ...]
     rejected: tuple[Rejection, ...]
+    saturated: bool = False  # some lane planned a vehicle beyond the next green this tick
 
     @property
     def leader_advisories(self) -> tuple[Advisory, ...]:
@@ -122,8 +123,10 @@ def plan_intersection(
     bsms: Sequence[BSM],
     params: AdvisoryParams,
     prepared: PreparedMap | None = None,
+    saturated_at: float | None = None,
 ) -> IntersectionPlan:
-    """Plan one tick of one signal (see the module docstring)."""
+    """Plan one tick of one signal (see the module docstring); ``saturated_at`` is the SPaT
+    timestamp of this signal's last tick whose plan was ``saturated`` (None: none known)."""
     imap.check_spat(spat)
     pm = prepared if prepared is not None else prepare_map(imap)
     if pm.imap is not imap and pm.imap != imap:
@@ -172,9 +175,10 @@ def plan_intersection(
             )
         )
     saturated = any(pl.window >= 2 for lane_platoons in planned for pl in lane_platoons)
+    withheld = saturated or saturation_held(spat, saturated_at, params)
     for lane_platoons in planned:
         lp = _lane_params(lane_platoons, params)
-        if saturated and params.advise_unsaturated_only:
+        if withheld and params.advise_unsaturated_only:
             lp = lp.model_copy(update={"free_at_limit": False, "lead_at_limit": False})
             lane_platoons = tuple(replace(pl, restricted=False) for pl in lane_platoons)
         for pl in lane_platoons:
@@ -228,7 +232,16 @@ def plan_intersection(
         advisories=tuple(leaders),
         tasks=tuple(tasks),
         rejected=tuple(rejected),
+        saturated=saturated,
     )
+
+
+def saturation_held(spat: SPaT, saturated_at: float | None, params: AdvisoryParams) -> bool:
+    """Whether the intersection still counts as saturated at ``spat``: its last saturated
+    tick (``saturated_at``) lies less than ``params.saturation_hold_cycles`` cycles back."""
+    if saturated_at is None:
+        return False
+    return spat.timestamp - saturated_at < params.saturation_hold_cycles * spat.cycle_s
 
 
 def _lane_params(platoons: Sequence[Platoon], params: AdvisoryParams) -> AdvisoryParams:

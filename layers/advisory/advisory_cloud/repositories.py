@@ -8,6 +8,7 @@ name, so tests and the local cloud inject their own clients. Errors from AWS pro
 
 from __future__ import annotations
 
+import contextlib
 import threading
 import time
 from collections.abc import Callable, Mapping, Sequence
@@ -34,6 +35,7 @@ from .models import (
     s,
     tick_sort_key,
 )
+from .trajectories import UnprocessedKeysError
 
 if TYPE_CHECKING:
     from mypy_boto3_dynamodb.client import DynamoDBClient
@@ -207,24 +209,81 @@ class TickRecord:
     source_seq: str = ""
 
 
+# The signal's state row beside its tick rows (tick sort keys are digits, so no tick's
+# BETWEEN range reaches it): the SPaT time of its last saturated tick (planner.saturation_held).
+STATE_SORT_KEY = "state"
+
+
+@dataclass(frozen=True)
+class TickState:
+    assigned_from: str | None  # see HistoryRepository.assigned_from
+    saturated_at: float | None  # SPaT time of the signal's last saturated tick (None: none)
+
+
 class HistoryRepository:
-    def __init__(self, client: DynamoDBClient, table: str) -> None:
+    def __init__(
+        self,
+        client: DynamoDBClient,
+        table: str,
+        max_attempts: int = 5,
+        sleep: Callable[[float], None] = time.sleep,
+    ) -> None:
         self._client = client
         self._table = table
+        self._max_attempts = max_attempts
+        self._sleep = sleep
+
+    def tick_state(self, signal_id: str, tick: int) -> TickState:
+        """``assigned_from`` of the tick and the signal's state row, in one consistent
+        BatchGetItem (UnprocessedKeys retried)."""
+        keys = [
+            {"signal_id": s(signal_id), "sk": s(tick_sort_key(tick))},
+            {"signal_id": s(signal_id), "sk": s(STATE_SORT_KEY)},
+        ]
+        request: dict[str, Any] = {
+            self._table: {
+                "Keys": keys,
+                "ConsistentRead": True,
+                "ProjectionExpression": "sk, assigner_done_at, source_seq, saturated_at",
+            }
+        }
+        items: dict[str, Mapping[str, Any]] = {}
+        for attempt in range(self._max_attempts):
+            resp = self._client.batch_get_item(RequestItems=request)
+            for raw in resp.get("Responses", {}).get(self._table, []):
+                items[str(raw["sk"]["S"])] = raw
+            request = dict(resp.get("UnprocessedKeys") or {})
+            if not request:
+                row = items.get(tick_sort_key(tick), {})
+                sat = items.get(STATE_SORT_KEY, {}).get("saturated_at", {}).get("N")
+                seq = str(row.get("source_seq", {}).get("S", ""))
+                return TickState(
+                    seq if "assigner_done_at" in row else None,
+                    None if sat is None else float(sat),
+                )
+            self._sleep(min(1.0, 0.02 * 2**attempt))
+        raise UnprocessedKeysError(f"BatchGetItem of {self._table} left keys unprocessed")
+
+    def mark_saturated(self, signal_id: str, spat_timestamp: float, ttl: int) -> None:
+        """Record a saturated tick in the signal's state row; a later one already there wins
+        (ticks of one signal may be processed out of order after retries)."""
+        with contextlib.suppress(self._client.exceptions.ConditionalCheckFailedException):
+            self._client.put_item(
+                TableName=self._table,
+                Item={
+                    "signal_id": s(signal_id),
+                    "sk": s(STATE_SORT_KEY),
+                    "saturated_at": num(spat_timestamp),
+                    "ttl": num(ttl),
+                },
+                ConditionExpression="attribute_not_exists(saturated_at) OR saturated_at < :t",
+                ExpressionAttributeValues={":t": num(spat_timestamp)},
+            )
 
     def assigned_from(self, signal_id: str, tick: int) -> str | None:
         """Sequence number of the record an assigner completed this tick from ("" for a row
-        that names none), None if no assigner completed it (one consistent GetItem)."""
-        response = self._client.get_item(
-            TableName=self._table,
-            Key={"signal_id": s(signal_id), "sk": s(tick_sort_key(tick))},
-            ConsistentRead=True,
-            ProjectionExpression="assigner_done_at, source_seq",
-        )
-        item = response.get("Item", {})
-        if "assigner_done_at" not in item:
-            return None
-        return str(item.get("source_seq", {}).get("S", ""))
+        that names none), None if no assigner completed it."""
+        return self.tick_state(signal_id, tick).assigned_from
 
     def record_tick(self, rec: TickRecord) -> None:
         """PutItem of the assigner's row, after its invokes: its existence means 'assigned'."""
