@@ -72,6 +72,7 @@ class DirectSession:
         self.adv: dict[str, Advisory] = {}
         self.maps: dict[str, IntersectionMap] = {}
         self.status: dict[str, int] = defaultdict(int)
+        self.saturated_at: dict[str, float] = {}
         self.qp_s = 0.0
         self.tasks = 0
 
@@ -93,9 +94,13 @@ class DirectSession:
         return Timed(len(vehicle_ids), 0.0)
 
     def put_spat(self, spat: SPaT) -> Timed[float]:
+        sid = spat.signal_id
         plan = plan_intersection(
-            spat, self.maps[spat.signal_id], list(self.bsms.values()), self.params
-        )
+            spat, self.maps[sid], list(self.bsms.values()), self.params,
+            saturated_at=self.saturated_at.get(sid),
+        )  # fmt: skip
+        if plan.saturated:  # what the assigner keeps in the signal's history state row
+            self.saturated_at[sid] = spat.timestamp
         if f"{spat.signal_id}/" in self.withhold:
             return Timed(time.time(), 0.0)
         held = {pl.lane_id for pl in plan.platoons if pl.lane_id.startswith(self.withhold)}
@@ -130,7 +135,7 @@ class DirectSession:
 
 
 Job = tuple[Any, ...]  # scenario, group, sumocfg, seed, controller, out, params, cv types,
-# begin, end, speed-up, depart-before, apply, merge-free, withheld lanes
+# begin, end, speed-up, depart-before, apply, merge-free, withheld lanes, vehroute output
 
 
 def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
@@ -140,6 +145,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     apply = job[12] if len(job) > 12 else "slowdown"
     merge_free = job[13] if len(job) > 13 else True
     withhold = job[14] if len(job) > 14 else ()
+    vehroutes = job[15] if len(job) > 15 else False
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
@@ -163,6 +169,11 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
         speed_up=up,
         apply=apply,
         merge_free=merge_free,
+        sumo_args=(
+            ("--vehroute-output", str(Path(out) / "vehroutes.xml"), "--vehroute-output.exit-times")
+            if vehroutes
+            else ()
+        ),
     )
     run(cfg, factory if controller == "cloud" else None)  # type: ignore[arg-type]
     with (Path(out) / "cv.csv").open() as fh:
@@ -211,6 +222,11 @@ def main(argv: list[str]) -> int:
         help="diagnosis: no advice on lanes whose id starts with one of these (comma-separated; "
         "SIGNAL/ for a whole signal)",
     )
+    ap.add_argument(
+        "--vehroutes",
+        action="store_true",
+        help="diagnosis: write each run's vehroutes.xml with edge exit times beside tripinfo.xml",
+    )
     ap.add_argument("--json", type=Path, default=None, help="append the results to this file")
     ap.add_argument("--label", default="")
     ap.add_argument(
@@ -238,7 +254,8 @@ def main(argv: list[str]) -> int:
                                  cvt, args.begin, args.end, not args.no_speed_up,
                                  args.depart_before, args.apply,
                                  not args.apply_while_merging,
-                                 tuple(w for w in args.withhold.split(",") if w)))  # fmt: skip
+                                 tuple(w for w in args.withhold.split(",") if w),
+                                 args.vehroutes))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():

@@ -1,0 +1,69 @@
+"""Developer tool: where two runs differ, edge by edge (diagnosis of a travel-time loss).
+
+Reads two SUMO vehroute outputs written with ``--vehroute-output.exit-times`` (``tune_direct.py
+--vehroutes`` writes one per run as ``vehroutes.xml``) and, over the vehicles that depart before
+``--depart-before`` in both, sums per edge the time spent there in run B minus run A:
+
+    .venv/bin/python scripts/edge_times.py A/vehroutes.xml B/vehroutes.xml [--depart-before 900]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import xml.etree.ElementTree as ET
+from collections import defaultdict
+from pathlib import Path
+
+EdgeTimes = dict[str, float]  # edge id -> s spent on it
+
+
+def edge_times(path: Path, depart_before: float) -> dict[str, EdgeTimes]:
+    """Vehicle id -> time per edge of its route (a vehicle driving an edge twice: summed)."""
+    out: dict[str, EdgeTimes] = {}
+    for _, el in ET.iterparse(path):
+        if el.tag != "vehicle":
+            continue
+        depart = float(el.get("depart", "nan"))
+        route = el.find("route")
+        exits = route.get("exitTimes") if route is not None else None
+        if route is not None and exits and depart < depart_before:
+            t = [depart, *map(float, exits.split())]
+            times: EdgeTimes = defaultdict(float)
+            for i, edge in enumerate(route.get("edges", "").split()):
+                times[edge] += t[i + 1] - t[i]
+            out[el.get("id", "")] = dict(times)
+        el.clear()
+    return out
+
+
+def main(argv: list[str]) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("a", type=Path)
+    ap.add_argument("b", type=Path)
+    ap.add_argument("--depart-before", type=float, default=float("inf"))
+    ap.add_argument("--top", type=int, default=12)
+    args = ap.parse_args(argv)
+    a, b = edge_times(args.a, args.depart_before), edge_times(args.b, args.depart_before)
+    common = sorted(a.keys() & b.keys())
+    per: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])  # n, B - A, A
+    for vid in common:
+        for edge, ta in a[vid].items():
+            if edge in b[vid]:
+                row = per[edge]
+                row[0] += 1
+                row[1] += b[vid][edge] - ta
+                row[2] += ta
+    total = sum(r[1] for r in per.values())
+    each = total / max(1, len(common))
+    print(f"{len(common)} vehicles in both; B - A = {total:.0f} s ({each:.2f} s each)")
+    ranked = sorted(per.items(), key=lambda kv: -kv[1][1])
+    for title, rows in (("losses", ranked[: args.top]), ("gains", ranked[::-1][: args.top])):
+        print(f"{title}: edge, vehicles, B - A (s), per vehicle (s), A's mean time on it (s)")
+        for edge, (n, d, ta) in rows:
+            print(f"  {edge:>18} {n:5.0f} {d:9.0f} {d / n:7.1f} {ta / n:7.1f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
