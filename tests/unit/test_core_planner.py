@@ -9,7 +9,7 @@ from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
 from advisory.follower import optimize_platoon
 from advisory.messages import BSM, AdvisoryParams, Role, SignalState, SolverStatus
-from advisory.planner import plan_intersection
+from advisory.planner import plan_intersection, saturation_held
 
 # Hand-worked numbers below assume a 1 s MPC step, no green release, the paper's constant
 # speed approach (arrival at speed has its own tests), no entry buffer and free vehicles left
@@ -221,6 +221,18 @@ def test_a_saturated_intersection_stays_free_for_the_hold_after_its_queue_clears
     assert status(s.timestamp - 0.1, off) is not SolverStatus.FREE
     rule_off = on.model_copy(update={"advise_unsaturated_only": False})
     assert status(s.timestamp - 0.1, rule_off) is not SolverStatus.FREE
+
+
+@pytest.mark.parametrize("epoch", [1000.0, 1797333250.0225365, 3000000000.999])
+def test_a_tick_exactly_one_cycle_after_the_saturated_one_is_released_at_any_epoch(
+    epoch: float,
+) -> None:
+    params = AdvisoryParams()
+    s = spat(now=epoch)
+    for step_s in (1.0, 0.1, 0.001):  # ticks one cycle apart whatever the float rounding
+        start = spat(now=epoch - round(s.cycle_s / step_s) * step_s).timestamp
+        assert not saturation_held(s, start, params)
+        assert saturation_held(s, start + 0.001, params)
 
 
 def test_a_plan_reports_whether_this_tick_found_a_saturated_lane() -> None:

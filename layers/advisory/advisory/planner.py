@@ -37,6 +37,7 @@ from .messages import (
     SolverStatus,
     SPaT,
     VehicleState,
+    tick_of,
 )
 from .platoons import GreenWindow, Platoon, form_platoons, green_windows
 
@@ -238,10 +239,15 @@ def plan_intersection(
 
 def saturation_held(spat: SPaT, saturated_at: float | None, params: AdvisoryParams) -> bool:
     """Whether the intersection still counts as saturated at ``spat``: its last saturated
-    tick (``saturated_at``) lies less than ``params.saturation_hold_cycles`` cycles back."""
+    tick (``saturated_at``) lies less than ``params.saturation_hold_cycles`` cycles back.
+
+    Compared in whole milliseconds (tick ids): with float epoch seconds, a tick exactly one
+    cycle later would count as held or not depending on the epoch's rounding, and a replayed
+    run would diverge from the original at that tick."""
     if saturated_at is None:
         return False
-    return spat.timestamp - saturated_at < params.saturation_hold_cycles * spat.cycle_s
+    hold_ms = round(params.saturation_hold_cycles * spat.cycle_s * 1000.0)
+    return spat.tick - tick_of(saturated_at) < hold_ms
 
 
 def _lane_params(platoons: Sequence[Platoon], params: AdvisoryParams) -> AdvisoryParams:
