@@ -89,6 +89,8 @@ class World:
     seq: int = 0
     bad_items: int = 0
     limit_of: dict[str, float] = field(default_factory=dict)  # platoon id -> lane limit
+    # signal -> SPaT time of its newest saturated tick processed (the state row's saturated_at)
+    saturated_at: dict[str, float] = field(default_factory=dict)
     maps: dict[str, IntersectionMap] = field(default_factory=dict)
     foreign: list[str] = field(default_factory=list)  # signals without a sound MAP
 
@@ -219,7 +221,8 @@ class World:
             if rk not in reads:
                 reads[rk] = assigner_reads(self.deps, spat, imap)
             try:
-                c.plan = plan_intersection(spat, imap, reads[rk], params)
+                held = self.saturated_at.get(spat.signal_id)
+                c.plan = plan_intersection(spat, imap, reads[rk], params, saturated_at=held)
             except LateTickError:
                 c.expect = "late"
                 continue
@@ -228,6 +231,8 @@ class World:
                 continue
             c.expect = "processed"
             seen.add(event_id)
+            if c.plan.saturated and (held is None or spat.timestamp > held):
+                self.saturated_at[spat.signal_id] = spat.timestamp  # never moves back
             if key in processed:  # a second record of the tick: its writes replace the first's
                 c.replaces = processed[key]
             processed[key] = c
