@@ -3,8 +3,8 @@
 from __future__ import annotations
 
 import csv
-from collections.abc import Iterator, Mapping, Sequence
-from contextlib import contextmanager
+from collections.abc import Callable, Iterator, Mapping, Sequence
+from contextlib import AbstractContextManager, contextmanager
 from pathlib import Path
 
 import pytest
@@ -107,6 +107,23 @@ ROUTES = """<routes>
 """
 
 
+def factory_of(fake: FakeSession) -> Callable[[Sequence[str]], AbstractContextManager[FakeSession]]:
+    """The driver's session factory, handing out ``fake`` for any signals."""
+
+    @contextmanager
+    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
+        yield fake
+
+    return factory
+
+
+def silent_session() -> FakeSession:
+    """A session that keeps advising every CV (it never falls silent)."""
+    fake = FakeSession()
+    fake.silent_after = 10**6
+    return fake
+
+
 @pytest.fixture
 def scenario(tmp_path: Path) -> Scenario:
     routes = tmp_path / "few.rou.xml"
@@ -151,10 +168,7 @@ def test_advisories_applied_then_released(tmp_path: Path, scenario: Scenario) ->
 
 def test_no_compliance_means_no_change(tmp_path: Path, scenario: Scenario) -> None:
     fake = FakeSession()
-
-    @contextmanager
-    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
-        yield fake
+    factory = factory_of(fake)
 
     run(
         RunConfig(scenario=scenario, controller="cloud", seed=1, out=tmp_path / "c0",
@@ -244,10 +258,7 @@ def test_cvs_delete_their_trajectory_item_at_trip_end(tmp_path: Path) -> None:
     )
     sc = Scenario(name="short", net=ensure_corridor_net(), routes=(routes,), end_s=150.0)
     fake = FakeSession()
-
-    @contextmanager
-    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
-        yield fake
+    factory = factory_of(fake)
 
     res = run(
         RunConfig(scenario=sc, controller="cloud", seed=1, out=tmp_path / "out",
@@ -277,12 +288,8 @@ def test_measure_until_measures_early_departures_until_they_arrive(
 
 def test_an_advisory_is_released_inside_a_junction(tmp_path: Path, scenario: Scenario) -> None:
     # every CV is held at 6 m/s on its approaches; inside a junction it drives on its own
-    fake = FakeSession()
-    fake.silent_after = 10**6
-
-    @contextmanager
-    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
-        yield fake
+    fake = silent_session()
+    factory = factory_of(fake)
 
     fcd = tmp_path / "fcd.xml"
     run(
@@ -342,12 +349,8 @@ def test_a_cv_merging_for_its_route_drives_by_itself(
     routes = tmp_path / "merge.rou.xml"
     routes.write_text(MERGE_ROUTES)
     sc = Scenario(name="merge", net=ensure_corridor_net(), routes=(routes,), end_s=200.0)
-    fake = FakeSession()
-    fake.silent_after = 10**6
-
-    @contextmanager
-    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
-        yield fake
+    fake = silent_session()
+    factory = factory_of(fake)
 
     out = tmp_path / "m"
     run(
