@@ -100,7 +100,7 @@ class DirectSession:
             saturated_at=self.saturated_at.get(sid),
         )  # fmt: skip
         if plan.saturated:  # what the assigner keeps in the signal's history state row
-            self.saturated_at[sid] = spat.timestamp
+            self.saturated_at[sid] = spat.signal_clock
         if f"{spat.signal_id}/" in self.withhold:
             return Timed(time.time(), 0.0)
         held = {pl.lane_id for pl in plan.platoons if pl.lane_id.startswith(self.withhold)}

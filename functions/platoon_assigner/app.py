@@ -373,7 +373,7 @@ def _process(record: KinesisStreamRecord, deps: Deps, batch: _Batch) -> None:
     leaders_written_at = deps.clock()
     deps.invoker.invoke_all(plan.tasks)
     if plan.saturated:  # before the tick row: a failure here retries the whole tick
-        deps.history.mark_saturated(spat.signal_id, spat.timestamp, ttl)
+        deps.history.mark_saturated(spat.signal_id, spat.tick, spat.signal_clock, ttl)
     deps.history.record_tick(
         TickRecord(
             signal_id=spat.signal_id,

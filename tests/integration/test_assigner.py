@@ -285,7 +285,8 @@ def test_a_saturated_tick_leaves_the_signal_free_for_a_cycle(cloud: Cloud) -> No
     assert cloud.invokes.calls == []  # but within a cycle of the saturated tick: all free
     stored = cloud.advisories()
     assert {stored[a.vehicle_id]["advisory"].status for a in plan.advisories} == {SolverStatus.FREE}
-    history.mark_saturated("J1", fx.T0 - 50.0, ttl=int(fx.T0) + 3600)  # an older tick, late
+    old = fx.j1_spat(fx.T0 - 50.0)  # an older tick, marked late
+    history.mark_saturated("J1", old.tick, old.signal_clock, ttl=int(fx.T0) + 3600)
     assert history.tick_state("J1", later.tick).saturated_at == first.timestamp
     plan = tick(fx.T0 + 30.0 + later.cycle_s, 2)  # more than a cycle after: advised again
     assert sorted(cloud.invokes.tasks(), key=lambda t: t.platoon_id) == sorted(

@@ -223,6 +223,23 @@ def test_a_saturated_intersection_stays_free_for_the_hold_after_its_queue_clears
     assert status(s.timestamp - 0.1, rule_off) is not SolverStatus.FREE
 
 
+def test_the_hold_counts_on_the_signal_clock_not_the_send_time() -> None:
+    # a simulation 8x faster than real time: 200 s of signal time in 25 s of wall clock
+    imap = four_way_map()
+    side = next(a for a in imap.approaches if a.lanes[0].signal_group != "main").lanes[0]
+    s = spat(main=(SignalState.RED, 30.0), side=(SignalState.RED, 20.0))
+    lone = [bsm_on(imap, side.lane_id, 150.0, 13.0, "side")]
+    on = AdvisoryParams(entry_buffer_m=0.0)
+    fast = s.model_copy(update={"signal_time_s": 200.0})
+    assert fast.signal_clock == 200.0 and s.signal_clock == s.timestamp
+    mark = 200.0 - 1.1 * s.cycle_s  # more than a cycle back on the signal's clock
+    assert not saturation_held(fast, mark, on)
+    assert saturation_held(fast, 200.0 - 0.9 * s.cycle_s, on)
+    assert not saturation_held(fast, 250.0, on)  # a mark ahead of the clock: restarted
+    (adv,) = plan_intersection(fast, imap, lone, on, saturated_at=mark).advisories
+    assert adv.status is not SolverStatus.FREE
+
+
 @pytest.mark.parametrize("epoch", [1000.0, 1797333250.0225365, 3000000000.999])
 def test_a_tick_exactly_one_cycle_after_the_saturated_one_is_released_at_any_epoch(
     epoch: float,

@@ -154,6 +154,9 @@ def test_advisories_applied_then_released(tmp_path: Path, scenario: Scenario) ->
     # SPaTs carry the wall clock at sending, which lockstep runs far behind simulated time
     stamps = [s.timestamp for s in fake.spats if s.signal_id == "J1"]
     assert stamps == sorted(stamps) and stamps[-1] - stamps[0] < 0.5 * len(stamps)
+    # ... while the signals' own clock is the simulation's: one SPaT per simulated second
+    clocks = [s.signal_clock for s in fake.spats if s.signal_id == "J1"]
+    assert clocks == [float(k) for k in range(int(clocks[0]), int(clocks[0]) + len(clocks))]
     for vid, series in fake.speeds.items():
         held = [s for k, s in series if 15 < k <= SILENT_AFTER + 1]
         assert held and max(held) == pytest.approx(ADVISED, abs=0.05), vid

@@ -152,12 +152,21 @@ class PlanPhase(_Strict):
 
 
 class SPaT(_Strict):
-    """Signal phase and timing of one intersection, plus the plan durations eq 4 needs."""
+    """Signal phase and timing of one intersection, plus the plan durations eq 4 needs.
+
+    timestamp: when the message was sent (epoch s; the events' times are laid out from it).
+    signal_time_s: the controller's own clock at that moment (s, monotonic, any origin), the
+    clock its cycle runs on; the assigner's state across ticks (the saturation hold) counts in
+    it. On a deployed signal both clocks advance together; a simulation faster or slower than
+    real time stamps wall-clock time but runs its signals on simulation time. None: the
+    timestamp.
+    """
 
     signal_id: Id
     timestamp: Seconds
     movements: dict[Id, MovementState] = Field(min_length=1, max_length=MAX_SIGNAL_GROUPS)
     plan: tuple[PlanPhase, ...] = Field(min_length=1, max_length=MAX_PLAN_PHASES)
+    signal_time_s: Seconds | None = None
 
     @model_validator(mode="after")
     def _consistent(self) -> Self:
@@ -177,6 +186,11 @@ class SPaT(_Strict):
     def tick(self) -> int:
         """Tick id of this message: its timestamp in integer milliseconds."""
         return tick_of(self.timestamp)
+
+    @property
+    def signal_clock(self) -> float:
+        """The controller's clock (s): ``signal_time_s``, else the timestamp."""
+        return self.timestamp if self.signal_time_s is None else self.signal_time_s
 
     @property
     def cycle_s(self) -> float:

@@ -126,8 +126,9 @@ def plan_intersection(
     prepared: PreparedMap | None = None,
     saturated_at: float | None = None,
 ) -> IntersectionPlan:
-    """Plan one tick of one signal (see the module docstring); ``saturated_at`` is the SPaT
-    timestamp of this signal's last tick whose plan was ``saturated`` (None: none known)."""
+    """Plan one tick of one signal (see the module docstring); ``saturated_at`` is the
+    ``SPaT.signal_clock`` of this signal's last tick whose plan was ``saturated`` (None: none
+    known)."""
     imap.check_spat(spat)
     pm = prepared if prepared is not None else prepare_map(imap)
     if pm.imap is not imap and pm.imap != imap:
@@ -239,15 +240,18 @@ def plan_intersection(
 
 def saturation_held(spat: SPaT, saturated_at: float | None, params: AdvisoryParams) -> bool:
     """Whether the intersection still counts as saturated at ``spat``: its last saturated
-    tick (``saturated_at``) lies less than ``params.saturation_hold_cycles`` cycles back.
+    tick (``saturated_at``, on the signal's clock) lies less than
+    ``params.saturation_hold_cycles`` cycles back on that clock.
 
-    Compared in whole milliseconds (tick ids): with float epoch seconds, a tick exactly one
-    cycle later would count as held or not depending on the epoch's rounding, and a replayed
-    run would diverge from the original at that tick."""
+    The signal's clock, not the send time: the hold is a number of the signal's cycles, and a
+    simulation running faster than real time stamps its messages with the wall clock. A mark
+    ahead of the clock (the controller restarted) holds nothing. Compared in whole
+    milliseconds: with float seconds, a tick exactly one cycle later would count as held or
+    not depending on the clock's rounding."""
     if saturated_at is None:
         return False
     hold_ms = round(params.saturation_hold_cycles * spat.cycle_s * 1000.0)
-    return spat.tick - tick_of(saturated_at) < hold_ms
+    return 0 <= tick_of(spat.signal_clock) - tick_of(saturated_at) < hold_ms
 
 
 def _lane_params(platoons: Sequence[Platoon], params: AdvisoryParams) -> AdvisoryParams:

@@ -210,14 +210,15 @@ class TickRecord:
 
 
 # The signal's state row beside its tick rows (tick sort keys are digits, so no tick's
-# BETWEEN range reaches it): the SPaT time of its last saturated tick (planner.saturation_held).
+# BETWEEN range reaches it): the id and signal clock of its last saturated tick
+# (planner.saturation_held).
 STATE_SORT_KEY = "state"
 
 
 @dataclass(frozen=True)
 class TickState:
     assigned_from: str | None  # see HistoryRepository.assigned_from
-    saturated_at: float | None  # SPaT time of the signal's last saturated tick (None: none)
+    saturated_at: float | None  # signal clock of the last saturated tick (None: none)
 
 
 class HistoryRepository:
@@ -264,20 +265,22 @@ class HistoryRepository:
             self._sleep(min(1.0, 0.02 * 2**attempt))
         raise UnprocessedKeysError(f"BatchGetItem of {self._table} left keys unprocessed")
 
-    def mark_saturated(self, signal_id: str, spat_timestamp: float, ttl: int) -> None:
-        """Record a saturated tick in the signal's state row; a later one already there wins
-        (ticks of one signal may be processed out of order after retries)."""
+    def mark_saturated(self, signal_id: str, tick: int, signal_clock: float, ttl: int) -> None:
+        """Record a saturated tick (its id and ``SPaT.signal_clock``) in the signal's state row;
+        a later tick already there wins (ticks of one signal may be processed out of order
+        after retries). Ordered by tick id, so a controller whose clock restarted is marked."""
         with contextlib.suppress(self._client.exceptions.ConditionalCheckFailedException):
             self._client.put_item(
                 TableName=self._table,
                 Item={
                     "signal_id": s(signal_id),
                     "sk": s(STATE_SORT_KEY),
-                    "saturated_at": num(spat_timestamp),
+                    "saturated_tick": num(tick),
+                    "saturated_at": num(signal_clock),
                     "ttl": num(ttl),
                 },
-                ConditionExpression="attribute_not_exists(saturated_at) OR saturated_at < :t",
-                ExpressionAttributeValues={":t": num(spat_timestamp)},
+                ConditionExpression=("attribute_not_exists(saturated_tick) OR saturated_tick < :t"),
+                ExpressionAttributeValues={":t": num(tick)},
             )
 
     def assigned_from(self, signal_id: str, tick: int) -> str | None:

@@ -16,7 +16,9 @@ Clocks: like real devices, CVs and signals stamp their messages with the wall cl
 send them (the cloud checks SPaT times against Kinesis arrival, docs/SECURITY.md), while SUMO
 runs on simulation time, faster than the wall clock in lockstep pacing. An advisory's validity
 is therefore carried into simulation time through the tick it answers: the simulation time at
-which that SPaT was put, plus the advisory's valid_until - issued_at.
+which that SPaT was put, plus the advisory's valid_until - issued_at. The signals' own clock
+(``SPaT.signal_time_s``, what the cloud's saturation hold counts cycles in) is the simulation
+time, as a controller's cycle runs on its own clock.
 """
 
 from __future__ import annotations
@@ -308,7 +310,8 @@ class CloudAdvisor:
         unsent: dict[str, tuple[int, float]] = {}
         for sid, prog in self.programs.items():
             phase, next_switch = tls[sid]
-            spat = prog.spat(self._clock(), phase, next_switch - sim_t)  # stamped when sent
+            # stamped when sent; the signal's own clock is the simulation's
+            spat = prog.spat(self._clock(), phase, next_switch - sim_t, float(sim_t))
             self.sim_of_tick[(sid, spat.tick)] = sim_t
             put = self._cloud("put_spat", partial(self.session.put_spat, spat))
             if put is None:

@@ -66,8 +66,15 @@ class SignalProgram:
     def cycle_s(self) -> float:
         return sum(p.duration for p in self.phases)
 
-    def spat(self, timestamp: float, phase_index: int, next_switch_offset: float) -> SPaT:
-        """SPaT at `timestamp`; the current phase ends `next_switch_offset` s after it.
+    def spat(
+        self,
+        timestamp: float,
+        phase_index: int,
+        next_switch_offset: float,
+        signal_time: float | None = None,
+    ) -> SPaT:
+        """SPaT at `timestamp`; the current phase ends `next_switch_offset` s after it;
+        `signal_time`: the controller's clock (the simulation time), ``SPaT.signal_time_s``.
 
         Each group's state and its upcoming events come from walking the program cyclically
         from the next switch with the phases' durations (likely times), consecutive phases of
@@ -79,7 +86,11 @@ class SignalProgram:
             for group, link in self.groups.items()
         }
         return SPaT(
-            signal_id=self.signal_id, timestamp=timestamp, movements=movements, plan=self.plan
+            signal_id=self.signal_id,
+            timestamp=timestamp,
+            movements=movements,
+            plan=self.plan,
+            signal_time_s=signal_time,
         )
 
     def _movement(

@@ -89,7 +89,7 @@ class World:
     seq: int = 0
     bad_items: int = 0
     limit_of: dict[str, float] = field(default_factory=dict)  # platoon id -> lane limit
-    # signal -> SPaT time of its newest saturated tick processed (the state row's saturated_at)
+    # signal -> signal clock of its newest saturated tick processed (the state row's saturated_at)
     saturated_at: dict[str, float] = field(default_factory=dict)
     maps: dict[str, IntersectionMap] = field(default_factory=dict)
     foreign: list[str] = field(default_factory=list)  # signals without a sound MAP
@@ -231,8 +231,8 @@ class World:
                 continue
             c.expect = "processed"
             seen.add(event_id)
-            if c.plan.saturated and (held is None or spat.timestamp > held):
-                self.saturated_at[spat.signal_id] = spat.timestamp  # never moves back
+            if c.plan.saturated and (held is None or spat.signal_clock > held):
+                self.saturated_at[spat.signal_id] = spat.signal_clock  # never moves back
             if key in processed:  # a second record of the tick: its writes replace the first's
                 c.replaces = processed[key]
             processed[key] = c
