@@ -172,7 +172,17 @@ def test_no_restriction_just_behind_the_upstream_junction() -> None:
     # a 300 m path: the vehicle 250 m from the stop line entered it 50 m ago
     d, s = [100.0, 250.0], [S_MAX, S_MAX]
     wins = (GreenWindow(1, 60.0, 100.0),)
-    assert plan_lane(d, s, S_MAX, wins, P, path_length=300.0).restricted == (True, True)
+    assert plan_lane(d, s, S_MAX, wins, P, entries=(300.0,)).restricted == (True, True)
     buffered = P.model_copy(update={"entry_buffer_m": 120.0})
-    assert plan_lane(d, s, S_MAX, wins, buffered, path_length=300.0).restricted == (True, False)
-    assert plan_lane(d, s, S_MAX, wins, buffered).restricted == (True, True)  # no path length
+    assert plan_lane(d, s, S_MAX, wins, buffered, entries=(300.0,)).restricted == (True, False)
+    assert plan_lane(d, s, S_MAX, wins, buffered).restricted == (True, True)  # no entries
+
+
+def test_no_restriction_just_past_a_junction_inside_the_lane() -> None:
+    # a 500 m path through a junction 180 m from the stop line: the vehicle at 100 m entered
+    # 80 m ago, the one at 250 m is 70 m upstream of the junction (not past it)
+    d, s = [100.0, 250.0], [S_MAX, S_MAX]
+    wins = (GreenWindow(1, 60.0, 100.0),)
+    buffered = P.model_copy(update={"entry_buffer_m": 120.0})
+    lp = plan_lane(d, s, S_MAX, wins, buffered, entries=(500.0, 180.0))
+    assert lp.restricted == (False, True)

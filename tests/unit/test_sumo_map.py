@@ -127,17 +127,21 @@ def test_range_cuts_paths() -> None:
         derive_maps(ensure_corridor_net(), advisory_range_m=0.0)
 
 
-def _two_speed_net(tmp_path: Path) -> Path:
-    """Stop-line edge A_J (2 lanes, 13.9 m/s) behind U_A whose left lane is signed 8 m/s."""
+def _two_speed_net(tmp_path: Path, side_road: bool = False) -> Path:
+    """Stop-line edge A_J (2 lanes, 13.9 m/s) behind U_A whose left lane is signed 8 m/s;
+    with `side_road`, S_A joins at A (an unsignalised junction inside the MAP lanes)."""
+    side_node = '<node id="S" x="300" y="-200"/>' if side_road else ""
+    side_edge = '<edge id="S_A" from="S" to="A" numLanes="1" speed="8.0"/>' if side_road else ""
     (tmp_path / "n.nod.xml").write_text(
         '<nodes><node id="U" x="0" y="0"/><node id="A" x="300" y="0" type="priority"/>'
-        '<node id="J" x="500" y="0" type="traffic_light"/><node id="E" x="700" y="0"/></nodes>'
+        f'<node id="J" x="500" y="0" type="traffic_light"/><node id="E" x="700" y="0"/>{side_node}'
+        "</nodes>"
     )
     (tmp_path / "n.edg.xml").write_text(
         '<edges><edge id="U_A" from="U" to="A" numLanes="2" speed="13.9">'
         '<lane index="1" speed="8.0"/></edge>'
         '<edge id="A_J" from="A" to="J" numLanes="2" speed="13.9"/>'
-        '<edge id="J_E" from="J" to="E" numLanes="2" speed="13.9"/></edges>'
+        f'<edge id="J_E" from="J" to="E" numLanes="2" speed="13.9"/>{side_edge}</edges>'
     )
     net = tmp_path / "n.net.xml"
     subprocess.run(
@@ -158,11 +162,35 @@ def test_per_lane_speed_limits(tmp_path: Path) -> None:
     assert lanes["A_J_1"].speed_limit == pytest.approx(8.0)
     infos = PreparedMap(imap).lanes
     assert {li.lane_id: li.speed_limit for li in infos} == {"A_J_0": 13.9, "A_J_1": 8.0}
+    # A joins two edges of one road: no junction inside the lanes, the upstream end is the
+    # only entry
+    assert all(ln.merge_nodes == () for ln in approach.lanes)
+    assert all(li.entries == (pytest.approx(li.length),) for li in infos)
+
+
+def test_junctions_inside_a_map_lane_are_merge_nodes(tmp_path: Path) -> None:
+    """Where a side road joins the path (node A), the MAP marks A's downstream end."""
+    net_path = _two_speed_net(tmp_path, side_road=True)
+    net = _net(net_path)
+    (imap,) = maps_from_net(net)
+    (approach,) = imap.approaches
+    for ln, li in zip(approach.lanes, PreparedMap(imap).lanes, strict=True):
+        (node,) = ln.merge_nodes
+        assert ln.polyline[node] == pytest.approx(net.getLane(ln.lane_id).getShape()[0])
+        assert li.entries == (
+            pytest.approx(li.length),
+            pytest.approx(net.getLane(ln.lane_id).getLength(), abs=0.5),
+        )
 
 
 def test_lane_speed_limit_is_optional_and_validated() -> None:
     lane = Lane(lane_id="l", signal_group="1", polyline=((0.0, 0.0), (10.0, 0.0)))
-    assert lane.speed_limit is None
+    assert lane.speed_limit is None and lane.merge_nodes == ()
+    three = ((0.0, 0.0), (4.0, 0.0), (10.0, 0.0))
+    assert Lane(lane_id="l", signal_group="1", polyline=three, merge_nodes=(1,)).merge_nodes == (1,)
+    for bad in [(0,), (2,), (1, 1)]:  # the first node, the stop line, not increasing
+        with pytest.raises(ValueError):
+            Lane(lane_id="l", signal_group="1", polyline=three, merge_nodes=bad)
     with pytest.raises(ValueError):
         Lane(lane_id="l", signal_group="1", polyline=((0.0, 0.0), (1.0, 0.0)), speed_limit=0.0)
     imap = IntersectionMap(

@@ -65,6 +65,9 @@ class LaneInfo:
     speed_limit: float
     width: float
     length: float
+    # distances (m) from the stop line of the points where traffic enters the lane: its
+    # upstream end and its merge nodes
+    entries: tuple[float, ...]
 
 
 class PreparedMap:
@@ -85,6 +88,8 @@ class PreparedMap:
                 seg_len = [math.dist(a, b) for a, b in itertools.pairwise(pts)]
                 keep = [i for i, length in enumerate(seg_len) if length > 0.0]
                 total = sum(seg_len)
+                from_start = [0.0, *itertools.accumulate(seg_len)]
+                entries = (total, *(total - from_start[i] for i in lane.merge_nodes))
                 li = len(lanes)
                 lanes.append(
                     LaneInfo(
@@ -94,6 +99,7 @@ class PreparedMap:
                         lane.speed_limit if lane.speed_limit is not None else approach.speed_limit,
                         lane.width,
                         total,
+                        entries,
                     )
                 )
                 after = 0.0

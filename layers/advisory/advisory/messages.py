@@ -14,6 +14,7 @@ the design (an advisory is planned over seconds, an approach over hundreds of me
 
 from __future__ import annotations
 
+import itertools
 import math
 from enum import StrEnum
 from typing import Annotated, Self
@@ -202,6 +203,9 @@ class Lane(_Strict):
 
     speed_limit: this lane's own limit where it differs from its approach's (None: the
     approach's), as a J2735 MAP carries per-lane speed limits.
+    merge_nodes: indices of interior polyline nodes where the lane leaves a junction that
+    other traffic crosses or joins (J2735 NodeAttributeXY ``mergePoint``); the polyline's first
+    node is always taken as an entry.
     """
 
     lane_id: Id
@@ -209,9 +213,17 @@ class Lane(_Strict):
     polyline: tuple[tuple[Coord, Coord], ...] = Field(min_length=2, max_length=MAX_POLYLINE_POINTS)
     width: Annotated[float, Strict(), Field(gt=0.0, le=10.0)] = 3.2
     speed_limit: Annotated[float, Strict(), Field(gt=0.0, le=70.0)] | None = None
+    merge_nodes: tuple[Annotated[int, Strict()], ...] = Field(
+        default=(), max_length=MAX_POLYLINE_POINTS
+    )
 
     @model_validator(mode="after")
     def _non_degenerate(self) -> Self:
+        inner = len(self.polyline) - 1
+        if any(not 0 < i < inner for i in self.merge_nodes):
+            raise ValueError(f"merge_nodes must be interior polyline nodes (1..{inner - 1})")
+        if any(a >= b for a, b in itertools.pairwise(self.merge_nodes)):
+            raise ValueError("merge_nodes must be strictly increasing")
         length = sum(
             math.dist(a, b) for a, b in zip(self.polyline, self.polyline[1:], strict=False)
         )

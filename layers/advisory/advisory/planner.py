@@ -173,7 +173,7 @@ def plan_intersection(
                 vehicles,
                 windows,
                 params,
-                lane.length,
+                lane.entries,
             )
         )
     saturated = any(pl.window >= 2 for lane_platoons in planned for pl in lane_platoons)

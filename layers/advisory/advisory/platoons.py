@@ -263,9 +263,14 @@ def plan_lane(
     windows: Sequence[GreenWindow],
     params: AdvisoryParams,
     lengths: ArrayLike | None = None,
-    path_length: float = float("inf"),
+    entries: Sequence[float] = (),
 ) -> LanePlan:
-    """Target arrival and window of each vehicle of one lane, given nearest first."""
+    """Target arrival and window of each vehicle of one lane, given nearest first.
+
+    entries: distances (m) from the stop line where traffic enters the lane (its upstream end
+    and the junctions inside it, ``LaneInfo.entries``); a vehicle less than
+    ``entry_buffer_m`` past one is never restricted.
+    """
     d = np.asarray(distances, dtype=np.float64)
     s = np.asarray(speeds, dtype=np.float64)
     ln = np.full(d.shape, 5.0) if lengths is None else np.asarray(lengths, dtype=np.float64)
@@ -305,7 +310,7 @@ def plan_lane(
             prev_own = a if limited else c
         if params.free_beyond_next_green and windows[w].k >= 2:
             limited = False
-        if path_length - float(d[j]) < params.entry_buffer_m:
+        if any(0.0 <= e - float(d[j]) < params.entry_buffer_m for e in entries):
             limited = False
         restricted.append(limited or not params.free_vehicles)
         w_idx.append(w)
@@ -325,7 +330,7 @@ def form_platoons(
     vehicles: Sequence[MatchedVehicle],
     windows: Sequence[GreenWindow],
     params: AdvisoryParams,
-    path_length: float = float("inf"),
+    entries: Sequence[float] = (),
 ) -> tuple[Platoon, ...]:
     """Split one lane's vehicles (any order; sorted here nearest first) into platoons."""
     if not vehicles:
@@ -338,7 +343,7 @@ def form_platoons(
         windows,
         params,
         [v.length for v in ordered],
-        path_length,
+        entries,
     )
     groups: list[list[int]] = []
     for j in range(len(ordered)):

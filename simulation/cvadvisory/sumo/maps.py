@@ -20,6 +20,10 @@ on a lane always matches one place (``mapmatch``):
   straight one, then the one on the higher-priority edge, then the one in line, then the id;
   the others (a side street joining at an unsignalised junction) are not in any MAP, and their
   vehicles are advised once they are on a mapped lane.
+Where a path crosses an unsignalised junction of three or more roads (not a node that only
+joins two edges of one road, such as a lane-count change), the node where the path leaves the
+junction is a ``Lane.merge_nodes`` entry (J2735 ``mergePoint``): vehicles just through it are
+left free like those just through the junction at the path's upstream end (``entry_buffer_m``).
 Each MAP lane's signal group is the link index of its straight controlled connection (else its
 first one) among the links the running program ever shows green (``usable_groups``). Speed limits
 come from the lanes: a path's limit is its slowest normal lane (junction-internal lanes are slow
@@ -44,6 +48,7 @@ DEFAULT_RANGE_M = 600.0
 # Vehicle classes a MAP lane must allow one of (sidewalks and bike lanes are not approaches).
 _VEHICLE_CLASSES = ("passenger", "bus", "truck", "delivery", "taxi", "coach", "motorcycle")
 _SAME_POINT_M = 1e-3
+_NODE_MATCH_M = 0.01
 
 Point = tuple[float, float]
 
@@ -70,6 +75,7 @@ class _LaneDraft:
     signal_group: str
     polyline: tuple[Point, ...]
     width: float
+    merge_nodes: tuple[int, ...]
 
 
 @dataclass(frozen=True)
@@ -280,6 +286,7 @@ def derive_maps(
         length = _polyline_length(shape)
         start = "boundary"
         current, seen = root_id, {root_id}
+        merges: list[float] = []  # distances from the stop line of the junctions crossed
         while True:
             if length >= advisory_range_m:
                 start = "range"
@@ -298,6 +305,8 @@ def derive_maps(
                     start = "shared"
                 break
             lk = min(cands, key=_merge_key)
+            if _is_junction(lk):
+                merges.append(length)
             step = [*_via_pieces(lk), [(float(x), float(y)) for x, y in lk.pred.getShape()]]
             length = _extend(pieces, step, length, advisory_range_m)
             normal.append(lk.pred)
@@ -308,7 +317,11 @@ def derive_maps(
         polyline = _stitch(reversed(pieces))
         limit = min(float(ln.getSpeed()) for ln in normal)
         lane = _LaneDraft(
-            root_id, group, tuple(polyline), float(min(max(root.getWidth(), 0.1), 10.0))
+            root_id,
+            group,
+            tuple(polyline),
+            float(min(max(root.getWidth(), 0.1), 10.0)),
+            _merge_nodes(polyline, merges),
         )
         edge_id = root.getEdge().getID()
         by_signal.setdefault(tls_id, {}).setdefault(edge_id, []).append((lane, limit))
@@ -340,6 +353,29 @@ def _merge_key(lk: _Link) -> tuple[bool, int, int, float, str]:
         round(lk.offset, 1),
         lk.pred.getID(),
     )
+
+
+def _is_junction(lk: _Link) -> bool:
+    """Whether the link's node joins three or more roads (other traffic crosses or merges
+    there), not just two edges of one road."""
+    node = lk.pred.getEdge().getToNode()
+    roads = {e.getFromNode().getID() for e in node.getIncoming() if not e.isSpecial()}
+    roads |= {e.getToNode().getID() for e in node.getOutgoing() if not e.isSpecial()}
+    return len(roads) >= 3
+
+
+def _merge_nodes(polyline: Sequence[Point], merges: Sequence[float]) -> tuple[int, ...]:
+    """Interior polyline nodes at the given distances from the stop line (J2735 mergePoint)."""
+    to_stop = [0.0]
+    for a, b in itertools.pairwise(reversed(polyline)):
+        to_stop.append(to_stop[-1] + math.dist(a, b))
+    to_stop.reverse()
+    out: set[int] = set()
+    for m in merges:
+        i = min(range(len(to_stop)), key=lambda k: abs(to_stop[k] - m))
+        if 0 < i < len(polyline) - 1 and abs(to_stop[i] - m) < _NODE_MATCH_M:
+            out.add(i)
+    return tuple(sorted(out))
 
 
 def _via_pieces(lk: _Link) -> list[list[Point]]:
@@ -381,6 +417,7 @@ def _approaches(edges: Mapping[str, list[tuple[_LaneDraft, float]]]) -> tuple[Ap
                 polyline=d.polyline,
                 width=d.width,
                 speed_limit=None if lim == limit else lim,
+                merge_nodes=d.merge_nodes,
             )
             for d, lim in sorted(drafts, key=lambda x: x[0].lane_id)
         )
