@@ -59,9 +59,14 @@ class DirectSession:
     """CloudSession stand-in that runs the core synchronously (tuning only)."""
 
     def __init__(
-        self, params: AdvisoryParams, signals: Sequence[str], withhold: Sequence[str] = ()
+        self,
+        params: AdvisoryParams,
+        signals: Sequence[str],
+        withhold: Sequence[str] = (),
+        no_merge_nodes: bool = False,
     ) -> None:
         self.params = params
+        self.no_merge_nodes = no_merge_nodes  # ablation: MAPs without their junction marks
         # diagnosis: no advice for vehicles on lanes whose id starts with one of these
         # (a signal id followed by "/" withholds a whole signal's advice)
         self.withhold = tuple(withhold)
@@ -79,7 +84,7 @@ class DirectSession:
     def load_intersections(
         self, maps: Sequence[IntersectionMap], plans: Mapping[str, Sequence[PlanPhase]]
     ) -> None:
-        self.maps = {m.signal_id: m for m in maps}
+        self.maps = {m.signal_id: _without_merges(m) if self.no_merge_nodes else m for m in maps}
 
     def enroll_vehicles(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, str]]:
         return Timed({v: v for v in vehicle_ids}, 0.0)  # no identities: the core only
@@ -134,6 +139,15 @@ class DirectSession:
         pass
 
 
+def _without_merges(imap: IntersectionMap) -> IntersectionMap:
+    approaches = tuple(
+        a.model_copy(update={"lanes": tuple(ln.model_copy(update={"merge_nodes": ()})
+                                            for ln in a.lanes)})
+        for a in imap.approaches
+    )  # fmt: skip
+    return imap.model_copy(update={"approaches": approaches})
+
+
 Job = tuple[Any, ...]  # scenario, group, sumocfg, seed, controller, out, params, cv types,
 # begin, end, speed-up, depart-before, apply, merge-free, withheld lanes, vehroute output
 
@@ -146,10 +160,11 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     merge_free = job[13] if len(job) > 13 else True
     withhold = job[14] if len(job) > 14 else ()
     vehroutes = job[15] if len(job) > 15 else False
+    no_merge_nodes = job[16] if len(job) > 16 else False
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
-    session = DirectSession(params, signals, withhold)
+    session = DirectSession(params, signals, withhold, no_merge_nodes)
 
     @contextmanager
     def factory(signal_ids: Sequence[str]) -> Iterator[DirectSession]:
@@ -227,6 +242,11 @@ def main(argv: list[str]) -> int:
         action="store_true",
         help="diagnosis: write each run's vehroutes.xml with edge exit times beside tripinfo.xml",
     )
+    ap.add_argument(
+        "--no-merge-nodes",
+        action="store_true",
+        help="ablation: drop the MAPs' merge nodes (only the lanes' upstream ends are entries)",
+    )
     ap.add_argument("--json", type=Path, default=None, help="append the results to this file")
     ap.add_argument("--label", default="")
     ap.add_argument(
@@ -255,7 +275,7 @@ def main(argv: list[str]) -> int:
                                  args.depart_before, args.apply,
                                  not args.apply_while_merging,
                                  tuple(w for w in args.withhold.split(",") if w),
-                                 args.vehroutes))  # fmt: skip
+                                 args.vehroutes, args.no_merge_nodes))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():
@@ -286,7 +306,9 @@ def main(argv: list[str]) -> int:
             m = [statistics.fmean(v[i] for v in ours.values()) for i in range(len(KEYS))]
             b = [statistics.fmean(base[s][i] for s in ours) for i in range(len(KEYS))]
             r = [red(b[i], m[i]) for i in range(len(KEYS))]
-            worst_tt = min(red(base[s][1], ours[s][1]) for s in ours)
+            seed_tt = {s: round(red(base[s][1], ours[s][1]), 2) for s in sorted(ours)}
+            seed_tl = {s: round(red(base[s][2], ours[s][2]), 2) for s in sorted(ours)}
+            worst_tt = min(seed_tt.values())
             cells = "  ".join(f"{SHORT[i]} {m[i]:7.2f} ({r[i]:6.1f}%)" for i in range(len(KEYS)))
             note = ""
             if c == "cloud":
@@ -301,12 +323,15 @@ def main(argv: list[str]) -> int:
                         f"soft {100 * st.get(SolverStatus.SOFTENED.value, 0) / tot:4.2f}% "
                         f"qp {statistics.fmean(e['qp_ms'] for e in ex):5.2f} ms")  # fmt: skip
             print(f"{scen:14s} {group:6s} {c:10s} {cells}{note}")
+            if c != "none" and len(ours) > 1:
+                print(f"{'':14s} {'':6s} {'':10s} per seed travel {seed_tt} loss {seed_tl}")
             if c != "none":
                 overall[c].append(r)
             doc["rows"].append({"scenario": scen, "group": group, "controller": c,
                                 "means": dict(zip(KEYS, m, strict=True)),
                                 "reductions_pct": dict(zip(KEYS, r, strict=True)),
-                                "worst_seed_travel_pct": worst_tt})  # fmt: skip
+                                "worst_seed_travel_pct": worst_tt,
+                                "seed_travel_pct": seed_tt, "seed_time_loss_pct": seed_tl})  # fmt: skip
     for c, rs in overall.items():
         avg = [statistics.fmean(x[i] for x in rs) for i in range(len(KEYS))]
         print(
