@@ -330,8 +330,8 @@ def main(argv: list[str]) -> int:
             doc["rows"].append({"scenario": scen, "group": group, "controller": c,
                                 "means": dict(zip(KEYS, m, strict=True)),
                                 "reductions_pct": dict(zip(KEYS, r, strict=True)),
-                                "worst_seed_travel_pct": worst_tt,
-                                "seed_travel_pct": seed_tt, "seed_time_loss_pct": seed_tl})  # fmt: skip
+                                "worst_seed_travel_pct": worst_tt, "seed_travel_pct": seed_tt,
+                                "seed_time_loss_pct": seed_tl})  # fmt: skip
     for c, rs in overall.items():
         avg = [statistics.fmean(x[i] for x in rs) for i in range(len(KEYS))]
         print(
