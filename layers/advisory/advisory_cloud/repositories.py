@@ -279,7 +279,7 @@ class HistoryRepository:
                     "saturated_at": num(signal_clock),
                     "ttl": num(ttl),
                 },
-                ConditionExpression=("attribute_not_exists(saturated_tick) OR saturated_tick < :t"),
+                ConditionExpression="attribute_not_exists(saturated_tick) OR saturated_tick < :t",
                 ExpressionAttributeValues={":t": num(tick)},
             )
 
