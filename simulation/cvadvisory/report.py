@@ -16,7 +16,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-import numpy as np
+from .stats import percentile
 
 MEASURES = {  # summary key -> cv.csv column
     "stopped_delay_s": "stopped_delay_s",
@@ -91,7 +91,7 @@ def _mean(xs: Sequence[float]) -> float:
 
 
 def _p95(xs: Sequence[float]) -> float | None:
-    return float(np.percentile(np.asarray(xs, dtype=float), 95)) if xs else None
+    return percentile(xs, 0.95) if xs else None
 
 
 def _pooled(runs: Iterable[RunData], column: str) -> float:

@@ -43,8 +43,9 @@ def test_summary_numbers() -> None:
     c_low = s["controllers"]["cloud"]["low"]
     assert (c_low["runs"], c_low["cvs"]) == (3, 4)
     assert c_low["stopped_delay_s"] == pytest.approx(7.5)
-    assert c_low["processing_ms_p95"] == pytest.approx(95.05)  # numpy linear percentile of 1..100
-    assert c_low["e2e_ms_p95"] == pytest.approx(19.5)
+    # stats.percentile (nearest rank), the benchmarks' percentile too
+    assert c_low["processing_ms_p95"] == 95.0
+    assert c_low["e2e_ms_p95"] == 20.0
     mean = s["controllers"]["none"]["mean"]
     assert mean["stopped_delay_s"] == pytest.approx(30.0)  # mean of the groups (20, 40)
     assert (mean["runs"], mean["cvs"]) == (3, 4)

@@ -123,7 +123,6 @@ def measure(
     return res
 
 
-_pct = percentile  # (usage.py and bench_scale.py import it from here)
 # What one signal tick may take, SPaT put -> last advisory written (README, Benchmarks): the
 # 1000 ms budget also holds the vehicles' upload and download.
 PROCESSING_TARGET = Target("p95", 50.0)

@@ -27,7 +27,8 @@ from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from .bench import Scenario, _pct, scenario
+from ..stats import percentile
+from .bench import Scenario, scenario
 from .localcloud import parse_parameters
 from .transports import Session, Transport, open_cloud
 from .usage import LogMark, collect
@@ -148,11 +149,11 @@ def run(
         "ticks": n_ticks,
         "ticks_complete": len(proc),
         "ticks_late": late,
-        "processing_ms_p50": _pct(proc, 0.5) if proc else None,
-        "processing_ms_p95": _pct(proc, 0.95) if proc else None,
+        "processing_ms_p50": percentile(proc, 0.5) if proc else None,
+        "processing_ms_p95": percentile(proc, 0.95) if proc else None,
         "processing_ms_max": max(proc) if proc else None,
-        "download_ms_p50": _pct(down_ms, 0.5) if down_ms else None,
-        "download_ms_p95": _pct(down_ms, 0.95) if down_ms else None,
+        "download_ms_p50": percentile(down_ms, 0.5) if down_ms else None,
+        "download_ms_p95": percentile(down_ms, 0.95) if down_ms else None,
         "api_calls_per_signal_tick": sum(calls.values()) / n_ticks,
         "api_calls_per_signal_tick_by_operation": {k: v / n_ticks for k, v in calls.items()},
         "harness_calls_per_signal_tick": sum(harness.values()) / n_ticks,

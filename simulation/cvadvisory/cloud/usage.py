@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from ..stats import percentile
 from .apicount import HARNESS_PREFIX
 
 # Lambda's own lines per invocation in CloudWatch Logs (text format): START ~70 B, END ~52 B,
@@ -62,12 +63,6 @@ class LogMark:
         return cls({n: log_bytes(logs / f"{n}.log")[2] for n in names})
 
 
-def _pct(xs: Sequence[float], q: float) -> float:
-    from .bench import _pct as pct  # the bench's percentile (nearest rank)
-
-    return pct(list(xs), q) if xs else math.nan
-
-
 def function_usage(
     durations_s: Sequence[float], memory_mb: int, handler_log_bytes: int, info_log_bytes: int = 0
 ) -> dict[str, Any]:
@@ -76,7 +71,7 @@ def function_usage(
     return {
         "invocations": n,
         "duration_ms_mean": sum(ms) / n if n else 0.0,
-        "duration_ms_p95": _pct(ms, 0.95) if n else 0.0,
+        "duration_ms_p95": percentile(ms, 0.95) if n else 0.0,
         "billed_ms_mean": sum(math.ceil(x) for x in ms) / n if n else 0.0,  # 1 ms granularity
         "memory_mb": memory_mb,
         "log_bytes_per_invocation": (handler_log_bytes / n if n else 0.0) + PLATFORM_LOG_BYTES,
