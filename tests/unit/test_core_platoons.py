@@ -186,3 +186,64 @@ def test_no_restriction_just_past_a_junction_inside_the_lane() -> None:
     buffered = P.model_copy(update={"entry_buffer_m": 120.0})
     lp = plan_lane(d, s, S_MAX, wins, buffered, entries=(500.0, 180.0))
     assert lp.restricted == (False, True)
+
+
+# --- uncertain ends (actuated signals: the controller decides within minDur..maxDur) ---------
+
+
+def uncertain(s: SPaT, group: str, lo: float, likely: float, hi: float) -> SPaT:
+    """``s`` with ``group``'s current state ending between lo and hi s after it."""
+    t = s.timestamp
+    mv = s.movements[group].model_copy(
+        update={"min_end": t + lo, "likely_end": t + likely, "max_end": t + hi}
+    )
+    return s.model_copy(update={"movements": {**s.movements, group: mv}})
+
+
+def test_uncertain_ends_span_every_green_that_may_run() -> None:
+    # plan path, main green ending 5..45 s from now: window 0 runs to the latest end, window 1
+    # starts at the earliest (eq 4 from the earliest end: 5 + 4 + 2 + 28 + 4 + 2)
+    s = uncertain(spat(), "main", 5.0, 20.0, 45.0)
+    assert windows(s, "main", 2) == pytest.approx([0, 0.0, 45.0, 49.0, 1, 45.0, 95.0, 99.0])
+    # a red that may end 10 s from now: the next green starts then at the earliest
+    r = uncertain(spat(), "side", 10.0, 26.0, 40.0)
+    assert windows(r, "side", 1) == pytest.approx([1, 10.0, 38.0, 42.0])
+    # events: each state from its earliest start (the previous earliest end) to its latest end
+    t = s.timestamp
+    mv = s.movements["main"].model_copy(
+        update={
+            "upcoming": (
+                MovementEvent(state=SignalState.YELLOW, start=t + 20, end=t + 24,
+                              min_end=t + 9, max_end=t + 49),
+                MovementEvent(state=SignalState.RED, start=t + 24, end=t + 60,
+                              min_end=t + 20, max_end=t + 100),
+                MovementEvent(state=SignalState.GREEN, start=t + 60, end=t + 110,
+                              min_end=t + 30, max_end=t + 150),
+            )
+        }
+    )  # fmt: skip
+    ev = s.model_copy(update={"movements": {**s.movements, "main": mv}})
+    assert windows(ev, "main", 2) == pytest.approx([0, 0.0, 45.0, 49.0, 1, 20.0, 150.0, 150.0])
+    # certain ends (a fixed-time signal) keep the plain windows
+    assert windows(uncertain(spat(), "main", 20.0, 20.0, 20.0), "main", 2) == windows(
+        spat(), "main", 2
+    )
+
+
+def test_advice_never_holds_a_vehicle_back_from_a_green_that_may_still_run() -> None:
+    imap = four_way_map()
+    # 290 m at the limit arrives 18.5 s from now. The main green's next switch is 2 s away,
+    # but the controller may hold it 40 s more (an actuated green past its minimum)
+    bsms = [bsm_on(imap, "E_0", 290.0, S_MAX, "v")]
+    certain = spat(main=(SignalState.GREEN, 2.0), side=(SignalState.RED, 8.0))
+    plan = plan_intersection(certain, imap, bsms, P)
+    assert [(p.window, p.restricted) for p in plan.platoons] == [(1, True)]
+    extendable = uncertain(certain, "main", 2.0, 2.0, 40.0)
+    plan = plan_intersection(extendable, imap, bsms, P)
+    assert [(p.window, p.restricted) for p in plan.platoons] == [(0, False)]
+    # a red that may end 10 s from now (or 40): a vehicle is advised to arrive at 10 s,
+    # never later than the green could come
+    red = uncertain(spat(main=(SignalState.RED, 26.0)), "main", 10.0, 26.0, 40.0)
+    plan = plan_intersection(red, imap, [bsm_on(imap, "E_0", 100.0, S_MAX, "v")], P)
+    assert [(p.window, p.restricted) for p in plan.platoons] == [(1, True)]
+    assert plan.platoons[0].target_arrival_s == pytest.approx(10.0)

@@ -102,17 +102,35 @@ MAX_MOVEMENT_EVENTS = 32
 
 
 class MovementEvent(_Strict):
-    """A future state of a signal group (J2735 MovementEvent): likely start and end, epoch s."""
+    """A future state of a signal group (J2735 MovementEvent): likely start and end, epoch s.
+
+    min_end / max_end: the earliest and latest end (J2735 TimeChangeDetails minEndTime /
+    maxEndTime) where the controller decides it (actuated phases); None: ``end`` is certain.
+    The state starts when the one before it ends, so its earliest start is that one's
+    earliest end.
+    """
 
     state: SignalState
     start: Seconds
     end: Seconds
+    min_end: Seconds | None = None
+    max_end: Seconds | None = None
 
     @model_validator(mode="after")
     def _positive(self) -> Self:
         if not self.end > self.start:
             raise ValueError("end must lie after start")
+        if not self.earliest_end <= self.end <= self.latest_end:
+            raise ValueError("end must lie in [min_end, max_end]")
         return self
+
+    @property
+    def earliest_end(self) -> float:
+        return self.end if self.min_end is None else self.min_end
+
+    @property
+    def latest_end(self) -> float:
+        return self.end if self.max_end is None else self.max_end
 
 
 class MovementState(_Strict):
@@ -120,7 +138,9 @@ class MovementState(_Strict):
 
     upcoming: the group's states after the current one, in time order (J2735
     MovementEventList), from likely_end on; the producer covers at least one full cycle plus
-    the green after it. Empty when the producer does not know them.
+    the green after it. Empty when the producer does not know them. min_end / max_end bound
+    the current state's end as the controller may still decide it (an actuated green between
+    its minimum and maximum); equal to likely_end on a fixed-time signal.
     """
 
     state: SignalState
@@ -134,12 +154,15 @@ class MovementState(_Strict):
         if not (self.min_end <= self.likely_end <= self.max_end):
             raise ValueError("likely_end must lie in [min_end, max_end]")
         prev_end, prev_state = self.likely_end, self.state
+        prev_lo = self.min_end
         for i, ev in enumerate(self.upcoming):
             if ev.start < prev_end - _CLOCK_EPS_S:
                 raise ValueError(f"upcoming[{i}] starts before the previous state ends")
             if ev.state is prev_state and ev.start <= prev_end + _CLOCK_EPS_S:
                 raise ValueError(f"upcoming[{i}] repeats the state it follows")
-            prev_end, prev_state = ev.end, ev.state
+            if ev.earliest_end < prev_lo - _CLOCK_EPS_S:
+                raise ValueError(f"upcoming[{i}].min_end lies before the previous state's")
+            prev_end, prev_state, prev_lo = ev.end, ev.state, ev.earliest_end
         return self
 
 

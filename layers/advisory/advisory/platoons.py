@@ -127,7 +127,8 @@ def green_windows(spat: SPaT, group: str, max_windows: int) -> tuple[GreenWindow
 def _windows_from_plan(
     spat: SPaT, group: str, mv: MovementState, max_windows: int
 ) -> tuple[GreenWindow, ...]:
-    t_remain = max(mv.likely_end - spat.timestamp, 0.0)
+    t_remain = max(mv.max_end - spat.timestamp, 0.0)  # the green may last that long
+    t_next = max(mv.min_end - spat.timestamp, 0.0)  # the next green may start that soon
     own = next(i for i, p in enumerate(spat.plan) if group in p.green_groups)
     phase = spat.plan[own]
     others = [p for i, p in enumerate(spat.plan) if i != own]
@@ -139,15 +140,15 @@ def _windows_from_plan(
         green_end = available_time_eq3(t_remain)
         windows.append(GreenWindow(0, 0.0, green_end, green_end + phase.yellow_s))
         first = available_time_eq4(
-            t_remain, other_greens, [phase.yellow_s, *other_yellows], [phase.all_red_s, *other_ars]
+            t_next, other_greens, [phase.yellow_s, *other_yellows], [phase.all_red_s, *other_ars]
         )
     elif mv.state is SignalState.YELLOW:
         windows.append(GreenWindow(0, 0.0, 0.0, t_remain))
         first = available_time_eq4(
-            t_remain, other_greens, other_yellows, [phase.all_red_s, *other_ars]
+            t_next, other_greens, other_yellows, [phase.all_red_s, *other_ars]
         )
     else:
-        first = t_remain
+        first = t_next
     cycle = spat.cycle_s
     k = 1
     while len(windows) < max_windows:
@@ -161,16 +162,27 @@ def _windows_from_plan(
 def _windows_from_events(
     spat: SPaT, mv: MovementState, max_windows: int
 ) -> tuple[GreenWindow, ...]:
-    """Windows from the current state and its upcoming events (absolute -> relative times)."""
+    """Windows from the current state and its upcoming events (absolute -> relative times).
+
+    Where the controller still decides the ends (actuated phases), each state is taken from
+    its earliest start (the previous state's earliest end) to its latest end: advice never
+    holds a vehicle back for a green that may still be running or may come sooner.
+    """
     t0 = spat.timestamp
-    events = [(mv.state, t0, max(mv.likely_end, t0))]
-    events += [(e.state, max(e.start, t0), max(e.end, t0)) for e in mv.upcoming]
+    lo, hi = max(mv.min_end, t0), max(mv.max_end, t0)
+    # (state, starts when the previous state ends, earliest start, latest end)
+    events = [(mv.state, False, t0, hi)]
+    prev_end = mv.likely_end
+    for e in mv.upcoming:
+        start_lo, lo, hi = lo, max(e.earliest_end, lo), max(e.latest_end, hi)
+        events.append((e.state, e.start <= prev_end + _EPS_S, start_lo, hi))
+        prev_end = e.end
     greens: list[list[float]] = []  # [start, end, yellow_end] relative to t0
     current: int | None = None  # index into greens of the current green (window 0)
     prev_state: SignalState | None = None
-    for i, (state, start, end) in enumerate(events):
+    for i, (state, contiguous, start, end) in enumerate(events):
         if state is SignalState.GREEN:
-            if greens and prev_state is SignalState.GREEN and start <= greens[-1][1] + t0 + _EPS_S:
+            if greens and prev_state is SignalState.GREEN and contiguous:
                 greens[-1][1] = greens[-1][2] = end - t0  # contiguous greens: one window
             else:
                 greens.append([start - t0, end - t0, end - t0])
