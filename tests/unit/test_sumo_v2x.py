@@ -188,6 +188,18 @@ def test_movement_events_are_validated() -> None:
     for start, end in [(5.0, 5.0), (5.0, 4.0), (math.nan, 5.0), (-1.0, 5.0)]:
         with pytest.raises(ValidationError):
             MovementEvent(state=R, start=start, end=end)
+    # uncertain ends: the likely end lies between them, the earliest never before the
+    # previous state's earliest end
+    for lo, hi in [(14.0, None), (None, 12.0), (math.nan, None)]:
+        with pytest.raises(ValidationError):
+            MovementEvent(state=Y, start=10.0, end=13.0, min_end=lo, max_end=hi)
+    with pytest.raises(ValidationError):
+        MovementState(
+            state=G, min_end=10.0, max_end=10.0, likely_end=10.0,
+            upcoming=(MovementEvent(state=Y, start=10.0, end=13.0, min_end=9.0),),
+        )  # fmt: skip
+    ranged = MovementEvent(state=Y, start=10.0, end=13.0, min_end=11.0, max_end=20.0)
+    assert (ranged.earliest_end, ranged.latest_end) == (11.0, 20.0)
 
 
 def test_plan_of_separated_greens() -> None:
@@ -284,3 +296,42 @@ def test_a_teleporting_vehicle_sends_no_bsm() -> None:
 
     assert on_road((10.0, -5.0), -7.5)
     assert not on_road((INVALID_DOUBLE, INVALID_DOUBLE), INVALID_DOUBLE)
+
+
+# SUMO's default actuated program (netconvert --tls.default-type actuated): greens 5..50 s
+ACTUATED = (
+    ProgramPhase("Gr", 40, 10, 50),
+    ProgramPhase("yr", 5, 5, 5),
+    ProgramPhase("rG", 40, 5, 50),
+    ProgramPhase("ry", 5, 5, 5),
+)
+
+
+def test_actuated_spat_bounds_every_end_by_min_and_max_durations() -> None:
+    prog = program_from_logic("s", ACTUATED, actuated=True)
+    # 12 s into the first green; SUMO's next switch (the earliest end) is 1 s away
+    spat = prog.spat(1000.0, 0, 1.0, 5000.0, spent_s=12.0)
+    m0, m1 = spat.movements["0"], spat.movements["1"]
+    # the green may end in 1 s, is likely to at its duration (988 + 40), at the latest 988 + 50
+    assert (m0.state, m0.min_end, m0.likely_end, m0.max_end) == (G, 1001.0, 1028.0, 1038.0)
+    ev = [(e.state, e.start, e.end, e.earliest_end, e.latest_end) for e in m0.upcoming]
+    assert ev[:3] == [
+        (Y, 1028, 1033, 1006, 1043),
+        (R, 1033, 1078, 1016, 1098),  # the other green (5..50) and its yellow
+        (G, 1078, 1118, 1026, 1148),
+    ]
+    # the red group: its red lasts as long as the green and yellow before it
+    assert (m1.state, m1.min_end, m1.likely_end, m1.max_end) == (R, 1006.0, 1033.0, 1043.0)
+    assert SPaT.model_validate_json(spat.model_dump_json()) == spat
+    # without the time spent in the phase nothing bounds its end but the next switch
+    plain = prog.spat(1000.0, 0, 1.0).movements["0"]
+    assert (plain.min_end, plain.likely_end, plain.max_end) == (1001.0, 1001.0, 1001.0)
+
+
+def test_fixed_time_programs_ignore_min_and_max_durations() -> None:
+    # a static tlLogic may carry minDur/maxDur (SUMO ignores them): every end is certain
+    spat = program_from_logic("s", ACTUATED).spat(1000.0, 0, 28.0, spent_s=12.0)
+    for mv in spat.movements.values():
+        assert mv.min_end == mv.likely_end == mv.max_end
+        assert all(e.min_end is None and e.max_end is None for e in mv.upcoming)
+    assert spat.movements["0"].likely_end == 1028.0

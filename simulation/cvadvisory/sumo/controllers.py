@@ -275,7 +275,7 @@ class CloudAdvisor:
         cvs: Mapping[str, Mapping[int, Any]],
         lengths: Mapping[str, float],
         compliant: Set[str],
-        tls: Mapping[str, tuple[int, float]],
+        tls: Mapping[str, tuple[int, float, float]],
     ) -> tuple[list[dict[str, object]], list[dict[str, object]]]:
         """BSMs of `cvs` (subscription results) up, SPaTs in, advisories down and applied.
 
@@ -309,9 +309,9 @@ class CloudAdvisor:
         ticks: dict[str, tuple[int, float]] = {}
         unsent: dict[str, tuple[int, float]] = {}
         for sid, prog in self.programs.items():
-            phase, next_switch = tls[sid]
+            phase, next_switch, spent = tls[sid]
             # stamped when sent; the signal's own clock is the simulation's
-            spat = prog.spat(self._clock(), phase, next_switch - sim_t, float(sim_t))
+            spat = prog.spat(self._clock(), phase, next_switch - sim_t, float(sim_t), spent)
             self.sim_of_tick[(sid, spat.tick)] = sim_t
             put = self._cloud("put_spat", partial(self.session.put_spat, spat))
             if put is None:

@@ -164,7 +164,8 @@ def _programs(ts: Any) -> dict[str, SignalProgram]:
                     for p in logic.phases
                 ]
                 if green_links(phases):
-                    out[tls] = program_from_logic(tls, phases)
+                    actuated = logic.type != tc.TRAFFICLIGHT_TYPE_STATIC
+                    out[tls] = program_from_logic(tls, phases, actuated)
     return out
 
 
@@ -284,7 +285,9 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                 merging=partial(needs_route_lane_change, ts.vehicle) if cfg.merge_free else None,
             )
             for sid in advisor.programs:
-                ts.trafficlight.subscribe(sid, [tc.TL_CURRENT_PHASE, tc.TL_NEXT_SWITCH])
+                ts.trafficlight.subscribe(
+                    sid, [tc.TL_CURRENT_PHASE, tc.TL_NEXT_SWITCH, tc.TL_SPENT_DURATION]
+                )
 
         horizon = RunHorizon(ts.simulation.getTime(), end_s, expected)
         progress = stack.enter_context(
@@ -350,7 +353,11 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                             lengths,
                             {v for v in present if v in compliant},
                             {
-                                sid: (int(r[tc.TL_CURRENT_PHASE]), float(r[tc.TL_NEXT_SWITCH]))
+                                sid: (
+                                    int(r[tc.TL_CURRENT_PHASE]),
+                                    float(r[tc.TL_NEXT_SWITCH]),
+                                    float(r[tc.TL_SPENT_DURATION]),
+                                )
                                 for sid, r in tl.items()
                             },
                         )

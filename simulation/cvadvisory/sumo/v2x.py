@@ -8,7 +8,7 @@ SPaT's signal timing is laid out from that stamp with the simulation's offsets.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 
 from advisory.messages import (
     BSM,
@@ -72,17 +72,28 @@ class SignalProgram:
         phase_index: int,
         next_switch_offset: float,
         signal_time: float | None = None,
+        spent_s: float | None = None,
     ) -> SPaT:
-        """SPaT at `timestamp`; the current phase ends `next_switch_offset` s after it;
-        `signal_time`: the controller's clock (the simulation time), ``SPaT.signal_time_s``.
+        """SPaT at `timestamp`; the current phase ends `next_switch_offset` s after it at the
+        earliest (SUMO's next switch; an actuated phase may extend it), after `spent_s` s in
+        it (None: its end is the next switch); `signal_time`: the controller's clock (the
+        simulation time), ``SPaT.signal_time_s``.
 
         Each group's state and its upcoming events come from walking the program cyclically
         from the next switch with the phases' durations (likely times), consecutive phases of
-        one state class (G/Y/R) merged; the current state's min/max ends add minDur/maxDur.
+        one state class (G/Y/R) merged. Each state's earliest and latest end add the phases'
+        minDur / maxDur (equal to the duration on a fixed-time program); the current phase's
+        latest end is its start plus its maxDur.
         """
-        first_end = timestamp + max(0.0, next_switch_offset)
+        first_lo = timestamp + max(0.0, next_switch_offset)
+        first_hi = first_end = first_lo
+        if spent_s is not None:
+            p = self.phases[phase_index]
+            begun = timestamp - max(0.0, spent_s)
+            first_hi = max(first_lo, begun + max(p.max_dur, p.duration))
+            first_end = min(max(first_lo, begun + p.duration), first_hi)
         movements = {
-            group: self._movement(link, timestamp, phase_index, first_end)
+            group: self._movement(link, timestamp, phase_index, (first_lo, first_end, first_hi))
             for group, link in self.groups.items()
         }
         return SPaT(
@@ -94,9 +105,10 @@ class SignalProgram:
         )
 
     def _movement(
-        self, link: int, timestamp: float, phase_index: int, first_end: float
+        self, link: int, timestamp: float, phase_index: int, first: tuple[float, float, float]
     ) -> MovementState:
-        """The group's current state and its upcoming events.
+        """The group's current state and its upcoming events; `first`: the current phase's
+        earliest, likely and latest end.
 
         The walk stops once the events hold a green that ends a cycle or more after
         `timestamp` (one full cycle plus the green after it), or at MAX_MOVEMENT_EVENTS
@@ -105,8 +117,9 @@ class SignalProgram:
         """
         n = len(self.phases)
         cycle = self.cycle_s
-        ivs = [_Interval(link_class(self.phases[phase_index].state[link]), timestamp, first_end)]
-        lo = hi = first_end
+        lo, first_end, hi = first
+        ivs = [_Interval(link_class(self.phases[phase_index].state[link]), timestamp, first_end,
+                         lo, hi)]  # fmt: skip
         k, cut = phase_index, True
         while ivs[-1].end < first_end + 3.0 * cycle:
             k = (k + 1) % n
@@ -114,11 +127,11 @@ class SignalProgram:
             if p.duration <= 0.0:
                 continue
             state, last = link_class(p.state[link]), ivs[-1]
+            p_lo, p_hi = min(p.min_dur, p.duration), max(p.max_dur, p.duration)
             if state is last.state:
                 last.end += p.duration
-                if len(ivs) == 1:
-                    lo += min(p.min_dur, p.duration)
-                    hi += max(p.max_dur, p.duration)
+                last.lo += p_lo
+                last.hi += p_hi
                 continue
             enough = (
                 len(ivs) > 1 and last.state is SignalState.GREEN and last.end >= timestamp + cycle
@@ -126,16 +139,26 @@ class SignalProgram:
             if enough or len(ivs) > MAX_MOVEMENT_EVENTS:
                 cut = False
                 break
-            ivs.append(_Interval(state, last.end, last.end + p.duration))
+            ivs.append(_Interval(state, last.end, last.end + p.duration, last.lo + p_lo,
+                                 last.hi + p_hi))  # fmt: skip
         if cut and len(ivs) > 1:
             ivs.pop()
         now = ivs[0]
         return MovementState(
             state=now.state,
-            min_end=min(lo, now.end),
-            max_end=max(hi, now.end),
+            min_end=now.lo,
+            max_end=now.hi,
             likely_end=now.end,
-            upcoming=tuple(MovementEvent(state=i.state, start=i.start, end=i.end) for i in ivs[1:]),
+            upcoming=tuple(
+                MovementEvent(
+                    state=i.state,
+                    start=i.start,
+                    end=i.end,
+                    min_end=i.lo if i.lo < i.end else None,
+                    max_end=i.hi if i.hi > i.end else None,
+                )
+                for i in ivs[1:]
+            ),
         )
 
 
@@ -143,15 +166,23 @@ class SignalProgram:
 class _Interval:
     state: SignalState
     start: float
-    end: float
+    end: float  # likely
+    lo: float  # earliest end
+    hi: float  # latest end
 
 
-def program_from_logic(signal_id: str, phases: Sequence[ProgramPhase]) -> SignalProgram:
+def program_from_logic(
+    signal_id: str, phases: Sequence[ProgramPhase], actuated: bool = False
+) -> SignalProgram:
     """SignalProgram reporting every link index that is green in some phase.
 
     The SPaT must name every group of its plan and every group must be served by the plan,
-    so the groups are exactly the links ever shown green.
+    so the groups are exactly the links ever shown green. `actuated`: the controller decides
+    phase ends within minDur..maxDur (any SUMO type but static); a fixed-time program's
+    phases last their duration whatever minDur / maxDur they carry.
     """
+    if not actuated:
+        phases = [replace(p, min_dur=p.duration, max_dur=p.duration) for p in phases]
     return SignalProgram(
         signal_id=signal_id,
         phases=tuple(phases),
