@@ -10,9 +10,9 @@ study: every figure the study reports goes through a real transport.
         --params '{"platoon_split_headway_s": 5.0}' --controllers none,none-obey,cloud \\
         [--jobs 2] [--cv-types cv] [--end 900] [--json out.json] [--label name]
 
-A built-in scenario name (corridor, arterial, grid) = that scenario at low, medium and high
-demand (CV type ``cv``); any other entry is a .sumocfg (group ``custom``; every vType is a CV
-unless --cv-types says otherwise). Printed per scenario, group and controller: per-CV means of
+A built-in scenario name (corridor, arterial, grid, actuated) = that scenario at low, medium and
+high demand (CV type ``cv``); any other entry is a .sumocfg (group ``custom``; every vType is a
+CV unless --cv-types says otherwise). Printed per scenario, group and controller: per-CV means of
 stopped delay, travel time, time loss, TIT and fuel, and their reductions vs ``none`` on the
 same seeds (positive = better); then the mean reduction over every scenario group.
 """

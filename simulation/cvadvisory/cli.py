@@ -1,7 +1,7 @@
 """Console script `cvadvisory` (names are a contract; see docs/STUDY.md).
 
 cvadvisory simulate --controller none|none-obey|sumo-glosa|cloud --transport inproc|local|aws
-                    [--sumocfg FILE | [--scenario corridor|arterial|grid] --density D]
+                    [--sumocfg FILE | [--scenario corridor|arterial|grid|actuated] --density D]
                     --seed N --out DIR
 cvadvisory experiment [--sumocfg FILE | [--scenario S] --densities low,medium,high] --seeds N
                     --controllers none,sumo-glosa,cloud --transport ... --jobs J --out DIR

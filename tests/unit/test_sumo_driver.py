@@ -5,6 +5,7 @@ from __future__ import annotations
 import csv
 from collections.abc import Callable, Iterator, Mapping, Sequence
 from contextlib import AbstractContextManager, contextmanager
+from dataclasses import replace
 from pathlib import Path
 
 import pytest
@@ -12,7 +13,7 @@ import pytest
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, Role, SolverStatus, SPaT
 from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
 from cvadvisory.sumo.driver import RunConfig, run
-from cvadvisory.sumo.scenario import Scenario, ensure_corridor_net
+from cvadvisory.sumo.scenario import Scenario, builtin_sumocfg, ensure_corridor_net
 
 ADVISED = 6.0
 SILENT_AFTER = 40  # ticks (one a simulated second): then the cloud stops answering
@@ -375,3 +376,32 @@ def test_a_cv_merging_for_its_route_drives_by_itself(
     assert merger_applied == [not w for w in merging]
     assert any(merger_applied) and not all(merger_applied)
     assert all(a for v, a in applied if v == "straight")
+
+
+def test_actuated_signals_send_the_range_their_greens_can_end_in(tmp_path: Path) -> None:
+    """On actuated signals each SPaT's [min_end, max_end] holds the switch that happens."""
+    fake = FakeSession()
+    fake.silent_after = -1  # no advice: the signals run on their detectors alone
+    fake.names = replace(fake.names, signal_streams={f"K{k}": f"s{k}" for k in range(1, 6)})
+    scenario = Scenario.from_sumocfg(builtin_sumocfg("actuated", "high"))
+    run(
+        RunConfig(scenario=scenario, controller="cloud", seed=1, out=tmp_path / "out",
+                  cv_types=frozenset({"cv"}), progress=False, end_s=400.0),
+        factory_of(fake),  # type: ignore[arg-type]
+    )  # fmt: skip
+    spats = [s for s in fake.spats if s.signal_id == "K3"]
+    assert [s.signal_clock for s in spats] == [float(k) for k in range(1, len(spats) + 1)]
+    checked = widened = 0
+    for group in spats[0].movements:
+        # (signal clock, state) per tick; a state's end is the first tick showing another
+        states = [(s.signal_clock, s.movements[group].state) for s in spats]
+        for i, s in enumerate(spats[:-1]):
+            mv = s.movements[group]
+            switch = next((t for t, st in states[i + 1 :] if st is not mv.state), None)
+            if switch is None:
+                continue
+            lo, hi = (s.signal_clock + e - s.timestamp for e in (mv.min_end, mv.max_end))
+            assert lo - 1.0 <= switch <= hi + 1.0, (group, s.signal_clock, lo, switch, hi)
+            checked += 1
+            widened += hi - lo > 5.0
+    assert checked > 1000 and widened > 100

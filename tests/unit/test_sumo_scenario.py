@@ -9,16 +9,20 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterator
 from pathlib import Path
 
+import libsumo
 import pytest
+import sumolib
 
 from cvadvisory.cli import main
 from cvadvisory.sumo import driver
 from cvadvisory.sumo.driver import RunConfig, run
 from cvadvisory.sumo.runfiles import prepare_run_files
 from cvadvisory.sumo.scenario import (
+    SCENARIOS_DIR,
     Scenario,
     builtin_sumocfg,
     ensure_corridor_net,
+    netccfg_files,
     scan_demand,
 )
 
@@ -96,6 +100,59 @@ def test_grid_scenario_keeps_vtypes_in_an_additional_file() -> None:
     assert demand.distributions["cv"] == ("cv_car", "cv_van")
     assert demand.vtypes["cv_car"].name == "grid.vtypes.add.xml"
     assert demand.expected_count(demand.expand(["cv"])) == 208
+
+
+def _programs(net: Path) -> dict[str, sumolib.net.TLSProgram]:
+    return {
+        t.getID(): t.getPrograms()["0"]
+        for t in sumolib.net.readNet(net, withPrograms=True).getTrafficLights()
+    }
+
+
+def test_actuated_scenario_is_the_arterial_with_actuated_signals() -> None:
+    """The arterial's net and demand (its files, not copies), its phases as actuated programs."""
+    _, inputs = netccfg_files(SCENARIOS_DIR / "actuated" / "actuated.netccfg")
+    arterial = SCENARIOS_DIR / "arterial"
+    assert {arterial / f"arterial.{k}.xml" for k in ("nod", "edg", "con")} <= set(inputs)
+    for density in ("low", "medium", "high"):
+        act = Scenario.from_sumocfg(builtin_sumocfg("actuated", density))
+        assert act.routes == (arterial / f"arterial_{density}.rou.xml",)
+    art = Scenario.from_sumocfg(builtin_sumocfg("arterial", "low"))
+    fixed, actuated = _programs(art.net), _programs(act.net)
+    assert sorted(actuated) == ["K1", "K2", "K3", "K4", "K5"]
+    for tl, prog in actuated.items():
+        assert prog.getType() == "actuated" and prog.getOffset() == fixed[tl].getOffset()
+        pairs = list(zip(fixed[tl].getPhases(), prog.getPhases(), strict=True))
+        for old, ph in pairs:
+            assert ph.state == old.state and ph.duration == old.duration
+            if "G" in ph.state:  # a green ends between minDur and maxDur
+                assert 0 < ph.minDur < ph.duration < ph.maxDur <= 1.5 * ph.duration
+            else:  # yellow and all-red fixed
+                assert ph.minDur == ph.maxDur == -1
+
+
+def test_actuated_greens_end_on_gaps() -> None:
+    """SUMO runs the programs as actuated ones: greens end before or after the fixed plan's."""
+    libsumo.start(["sumo", "-c", str(builtin_sumocfg("actuated", "high")), "--no-step-log"])
+    try:
+        ids = libsumo.trafficlight.getIDList()
+        assert {libsumo.trafficlight.getAllProgramLogics(t)[0].type for t in ids} == {3}
+        phase = {t: libsumo.trafficlight.getPhase(t) for t in ids}
+        since = dict.fromkeys(ids, 0.0)
+        greens: list[tuple[float, float]] = []  # (realised, fixed) green durations
+        while libsumo.simulation.getTime() < 300.0:
+            libsumo.simulationStep()
+            now = libsumo.simulation.getTime()
+            for t in ids:
+                if (p := libsumo.trafficlight.getPhase(t)) != phase[t]:
+                    ph = libsumo.trafficlight.getAllProgramLogics(t)[0].phases[phase[t]]
+                    if "G" in ph.state:
+                        greens.append((now - since[t], ph.duration))
+                    phase[t], since[t] = p, now
+    finally:
+        libsumo.close()
+    assert any(abs(real - fixed) > 1.0 for real, fixed in greens)
+    assert len({round(real) for real, _ in greens}) > 3  # not one fixed value per phase
 
 
 def test_pasubio_distributions() -> None:

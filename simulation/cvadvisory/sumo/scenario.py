@@ -22,7 +22,7 @@ import sumolib
 
 SCENARIOS_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 CORRIDOR_DIR = SCENARIOS_DIR / "corridor"
-BUILTIN_SCENARIOS = ("corridor", "arterial", "grid")
+BUILTIN_SCENARIOS = ("corridor", "arterial", "grid", "actuated")
 DENSITIES = ("low", "medium", "high")
 
 
