@@ -335,3 +335,6 @@ def test_fixed_time_programs_ignore_min_and_max_durations() -> None:
         assert mv.min_end == mv.likely_end == mv.max_end
         assert all(e.min_end is None and e.max_end is None for e in mv.upcoming)
     assert spat.movements["0"].likely_end == 1028.0
+    # a program its offset started mid-phase: 1 s spent, 18 s to go of a 40 s phase
+    started = program_from_logic("s", ACTUATED).spat(1000.0, 0, 18.0, spent_s=1.0)
+    assert {mv.likely_end for mv in started.movements.values()} == {1018.0, 1023.0}

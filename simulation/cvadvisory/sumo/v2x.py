@@ -76,8 +76,8 @@ class SignalProgram:
     ) -> SPaT:
         """SPaT at `timestamp`; the current phase ends `next_switch_offset` s after it at the
         earliest (SUMO's next switch; an actuated phase may extend it), after `spent_s` s in
-        it (None: its end is the next switch); `signal_time`: the controller's clock (the
-        simulation time), ``SPaT.signal_time_s``.
+        it (None, or a phase of fixed length: its end is the next switch); `signal_time`:
+        the controller's clock (the simulation time), ``SPaT.signal_time_s``.
 
         Each group's state and its upcoming events come from walking the program cyclically
         from the next switch with the phases' durations (likely times), consecutive phases of
@@ -87,8 +87,10 @@ class SignalProgram:
         """
         first_lo = timestamp + max(0.0, next_switch_offset)
         first_hi = first_end = first_lo
-        if spent_s is not None:
-            p = self.phases[phase_index]
+        p = self.phases[phase_index]
+        # a fixed phase ends at the next switch: its time spent can be shorter than its
+        # duration says (a program started mid-phase by its offset)
+        if spent_s is not None and p.max_dur > p.min_dur:
             begun = timestamp - max(0.0, spent_s)
             first_hi = max(first_lo, begun + max(p.max_dur, p.duration))
             first_end = min(max(first_lo, begun + p.duration), first_hi)
