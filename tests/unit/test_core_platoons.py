@@ -14,6 +14,7 @@ from advisory.platoons import (
     form_platoons,
     green_windows,
     plan_lane,
+    union_windows,
 )
 
 # Hand-worked numbers below assume a 1 s MPC step, no green release, the discharge headway for
@@ -247,3 +248,42 @@ def test_advice_never_holds_a_vehicle_back_from_a_green_that_may_still_run() -> 
     plan = plan_intersection(red, imap, [bsm_on(imap, "E_0", 100.0, S_MAX, "v")], P)
     assert [(p.window, p.restricted) for p in plan.platoons] == [(1, True)]
     assert plan.platoons[0].target_arrival_s == pytest.approx(10.0)
+
+
+# --- a lane whose movements have different signals (Lane.movement_groups) --------------------
+
+
+def test_union_windows_merge_the_greens_of_a_lanes_movements() -> None:
+    through = (GreenWindow(1, 20.0, 50.0, 54.0), GreenWindow(2, 110.0, 140.0, 144.0))
+    lead_left = (GreenWindow(1, 10.0, 22.0, 25.0), GreenWindow(2, 100.0, 112.0, 115.0))
+    got = union_windows([through, lead_left], 4)
+    assert got == (GreenWindow(1, 10.0, 50.0, 54.0), GreenWindow(2, 100.0, 140.0, 144.0))
+    # a movement green now makes the first window the current one (case I)
+    free_right = (GreenWindow(0, 0.0, 300.0, 300.0),)
+    assert union_windows([through, free_right], 4) == (GreenWindow(0, 0.0, 300.0, 300.0),)
+    assert union_windows([through], 1) == through[:1]
+
+
+def test_a_lane_with_a_right_turn_that_is_never_red_is_not_held() -> None:
+    imap = four_way_map()
+    # main red for 30 s: a vehicle 100 m out would be held for the green ...
+    s = spat(main=(SignalState.RED, 30.0), side=(SignalState.GREEN, 24.0))
+    bsms = [bsm_on(imap, "E_0", 100.0, S_MAX, "v")]
+    plan = plan_intersection(s, imap, bsms, P)
+    assert [(p.window, p.restricted) for p in plan.platoons] == [(1, True)]
+    # ... unless its lane also carries a movement that is green now (its turn may be free)
+    approaches = tuple(
+        a.model_copy(
+            update={
+                "lanes": tuple(
+                    ln.model_copy(update={"movement_groups": ("side",)})
+                    if ln.lane_id == "E_0" else ln
+                    for ln in a.lanes
+                )
+            }
+        )
+        for a in imap.approaches
+    )  # fmt: skip
+    shared = imap.model_copy(update={"approaches": approaches})
+    plan = plan_intersection(s, shared, bsms, P)
+    assert [(p.window, p.restricted) for p in plan.platoons] == [(0, False)]

@@ -68,6 +68,7 @@ class LaneInfo:
     # distances (m) from the stop line of the points where traffic enters the lane: its
     # upstream end and its merge nodes
     entries: tuple[float, ...]
+    movement_groups: tuple[str, ...] = ()  # Lane.movement_groups
 
 
 class PreparedMap:
@@ -100,6 +101,7 @@ class PreparedMap:
                         lane.width,
                         total,
                         entries,
+                        lane.movement_groups,
                     )
                 )
                 after = 0.0

@@ -229,6 +229,10 @@ class Lane(_Strict):
     merge_nodes: indices of interior polyline nodes where the lane leaves a junction that
     other traffic crosses or joins (J2735 NodeAttributeXY ``mergePoint``); the polyline's first
     node is always taken as an entry.
+    movement_groups: the signal groups of the lane's other connections (J2735 connectsTo
+    signalGroup) where they differ from ``signal_group``, such as a right turn that is never
+    red beside a signalised through movement. The cloud does not know which movement a vehicle
+    will take, so the lane is planned on the union of their greens.
     """
 
     lane_id: Id
@@ -239,6 +243,7 @@ class Lane(_Strict):
     merge_nodes: tuple[Annotated[int, Strict()], ...] = Field(
         default=(), max_length=MAX_POLYLINE_POINTS
     )
+    movement_groups: tuple[Id, ...] = Field(default=(), max_length=MAX_SIGNAL_GROUPS)
 
     @model_validator(mode="after")
     def _non_degenerate(self) -> Self:
@@ -281,7 +286,10 @@ class IntersectionMap(_Strict):
 
     @property
     def signal_groups(self) -> set[str]:
-        return {lane.signal_group for a in self.approaches for lane in a.lanes}
+        return {
+            g for a in self.approaches for lane in a.lanes
+            for g in (lane.signal_group, *lane.movement_groups)
+        }  # fmt: skip
 
     def check_spat(self, spat: SPaT) -> None:
         """Raise ValueError when the SPaT does not belong to this MAP or lacks a lane's group."""

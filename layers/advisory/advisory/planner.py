@@ -12,7 +12,8 @@ Steps (paper §3.2.1-3.2.2, see platoons.py and leader.py for the rules):
    (a vehicle clock running ahead) is rejected per vehicle, so one such vehicle cannot make
    every tick late;
 3. map matching (mapmatch.py), unmatched vehicles rejected with the matcher's reason;
-4. per lane: green windows of its signal group, nearest-first target arrivals and platoons;
+4. per lane: green windows of its signal group (the union with its other movements' groups,
+   ``Lane.movement_groups``), nearest-first target arrivals and platoons;
 5. free platoons (every vehicle passes as it would unadvised): one FREE advisory per vehicle
    (no restriction, see messages.SolverStatus); restricted platoons: the leader's advisory and
    one PlatoonTask when it has followers.
@@ -39,7 +40,7 @@ from .messages import (
     VehicleState,
     tick_of,
 )
-from .platoons import GreenWindow, Platoon, form_platoons, green_windows
+from .platoons import GreenWindow, Platoon, form_platoons, green_windows, union_windows
 
 FUTURE_TOLERANCE_S = 1.0
 REASON_STALE = "stale"
@@ -153,16 +154,20 @@ def plan_intersection(
     platoons: list[Platoon] = []
     leaders: list[Advisory] = []
     tasks: list[PlatoonTask] = []
-    windows_of: dict[str, tuple[GreenWindow, ...]] = {}
+    windows_of: dict[tuple[str, ...], tuple[GreenWindow, ...]] = {}
     planned: list[tuple[Platoon, ...]] = []
     for lane in pm.lanes:
         vehicles = by_lane.get(lane.lane_id)
         if not vehicles:
             continue
-        windows = windows_of.get(lane.signal_group)
+        key = (lane.signal_group, *lane.movement_groups)
+        windows = windows_of.get(key)
         if windows is None:
-            windows = green_windows(spat, lane.signal_group, params.max_green_windows)
-            windows_of[lane.signal_group] = windows
+            windows = union_windows(
+                [green_windows(spat, g, params.max_green_windows) for g in key],
+                params.max_green_windows,
+            )
+            windows_of[key] = windows
         planned.append(
             form_platoons(
                 spat.signal_id,

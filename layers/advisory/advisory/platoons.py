@@ -215,6 +215,31 @@ def _windows_from_events(
     return tuple(windows[:max_windows])
 
 
+def union_windows(
+    per_group: Sequence[Sequence[GreenWindow]], max_windows: int
+) -> tuple[GreenWindow, ...]:
+    """The windows in which any of several groups is green (a lane whose movements have
+    different signals, the vehicle's own not known): overlapping windows merge, the yellow
+    after a merged green being the latest; the first is window 0 when some group is green
+    now."""
+    if len(per_group) == 1:
+        return tuple(per_group[0][:max_windows])
+    merged: list[list[float]] = []  # [start, end, yellow_until]
+    current = False
+    for w in sorted((w for ws in per_group for w in ws), key=lambda w: w.start):
+        current = current or w.k == 0
+        if merged and w.start <= merged[-1][1] + _EPS_S:
+            merged[-1][1] = max(merged[-1][1], w.end)
+            merged[-1][2] = max(merged[-1][2], w.yellow_until)
+        else:
+            merged.append([w.start, w.end, w.yellow_until])
+    k0 = 0 if current else 1
+    return tuple(
+        GreenWindow(k0 + i, start, end, yellow)
+        for i, (start, end, yellow) in enumerate(merged[:max_windows])
+    )
+
+
 @dataclass(frozen=True, slots=True)
 class LanePlan:
     """Per-vehicle plan of one lane, nearest first."""
