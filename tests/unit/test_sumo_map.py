@@ -289,3 +289,32 @@ def test_map_command(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None
     assert len(maps) == 12
     with (tmp_path / "paths.csv").open() as fh:
         assert len(fh.readlines()) == 1 + sum(len(a.lanes) for m in maps for a in m.approaches)
+
+
+def test_a_lanes_other_connections_are_its_movement_groups(tmp_path: Path) -> None:
+    """One lane turning right, going through and turning left at a signal: its group is the
+    through link's, the turns' links are its movement groups (J2735 connectsTo)."""
+    (tmp_path / "t.nod.xml").write_text(
+        '<nodes><node id="W" x="0" y="0"/><node id="J" x="300" y="0" type="traffic_light"/>'
+        '<node id="E" x="600" y="0"/><node id="N" x="300" y="300"/>'
+        '<node id="S" x="300" y="-300"/></nodes>'
+    )
+    (tmp_path / "t.edg.xml").write_text(
+        "<edges>"
+        + "".join(f'<edge id="{a}_{b}" from="{a}" to="{b}" numLanes="1" speed="13.9"/>'
+                  for a, b in [("W", "J"), ("J", "E"), ("J", "N"), ("J", "S")])
+        + "</edges>"
+    )  # fmt: skip
+    subprocess.run(
+        [sumolib.checkBinary("netconvert"), "-n", "t.nod.xml", "-e", "t.edg.xml", "-o",
+         "t.net.xml", "--no-turnarounds", "true"],
+        cwd=tmp_path, check=True, capture_output=True,
+    )  # fmt: skip
+    net = _net(tmp_path / "t.net.xml")
+    (imap,) = maps_from_net(net)
+    (lane,) = imap.approaches[0].lanes
+    links = {c.getDirection(): str(c.getTLLinkIndex()) for c in net.getLane("W_J_0").getOutgoing()}
+    assert set(links) == {"r", "s", "l"}
+    assert lane.signal_group == links["s"]
+    assert set(lane.movement_groups) == {links["r"], links["l"]}
+    assert imap.signal_groups == set(links.values())

@@ -76,6 +76,7 @@ class _LaneDraft:
     polyline: tuple[Point, ...]
     width: float
     merge_nodes: tuple[int, ...]
+    movement_groups: tuple[str, ...]
 
 
 @dataclass(frozen=True)
@@ -135,7 +136,11 @@ def _links_into(net: sumolib.net.Net, lane: sumolib.net.lane.Lane) -> list[_Link
     return out
 
 
-def _group(lane: sumolib.net.lane.Lane, tls_id: str, usable: set[str] | None) -> str | None:
+def _group(
+    lane: sumolib.net.lane.Lane, tls_id: str, usable: set[str] | None
+) -> tuple[str, tuple[str, ...]] | None:
+    """The lane's signal group (its through connection's, else its first's) and those of its
+    other connections (``Lane.movement_groups``)."""
     conns = [
         c
         for c in lane.getOutgoing()
@@ -146,7 +151,9 @@ def _group(lane: sumolib.net.lane.Lane, tls_id: str, usable: set[str] | None) ->
     if not conns:
         return None
     straight = [c for c in conns if c.getDirection() == "s"]
-    return str((straight or conns)[0].getTLLinkIndex())
+    group = str((straight or conns)[0].getTLLinkIndex())
+    others = sorted({str(c.getTLLinkIndex()) for c in conns} - {group}, key=int)
+    return group, tuple(others)
 
 
 def _tail(points: Sequence[Point], keep_m: float) -> list[Point]:
@@ -189,7 +196,7 @@ def derive_maps(
         raise ValueError("advisory_range_m must be positive")
     net = _read(net)
     # Stop-line lanes (roots) and their signal/group.
-    roots: dict[str, tuple[str, str]] = {}
+    roots: dict[str, tuple[str, tuple[str, tuple[str, ...]]]] = {}
     stop_lanes: set[str] = set()
     for tls in sorted(net.getTrafficLights(), key=lambda t: t.getID()):
         tls_id = tls.getID()
@@ -199,9 +206,9 @@ def derive_maps(
             stop_lanes.add(lane_id)
             if lane_id in roots or not _is_vehicle_lane(in_lane):
                 continue
-            group = _group(in_lane, tls_id, usable)
-            if group is not None:
-                roots[lane_id] = (tls_id, group)
+            found = _group(in_lane, tls_id, usable)
+            if found is not None:
+                roots[lane_id] = (tls_id, found)
     lanes = {lid: net.getLane(lid) for lid in roots}
 
     # Explore upstream (Dijkstra on the distance to a stop line) over unsignalised links.
@@ -243,7 +250,7 @@ def derive_maps(
             c.getDirection() == "s" and str(c.getTLLinkIndex()) == group
             for c in lanes[lid].getOutgoing()
         )
-        for lid, (_tls, group) in roots.items()
+        for lid, (_tls, (group, _others)) in roots.items()
     }
     preferred: dict[str, _Link] = {}
 
@@ -276,7 +283,7 @@ def derive_maps(
 
     infos: list[PathInfo] = []
     by_signal: dict[str, dict[str, list[tuple[_LaneDraft, float]]]] = {}
-    for root_id, (tls_id, group) in roots.items():
+    for root_id, (tls_id, (group, others)) in roots.items():
         root = lanes[root_id]
         shape = [(float(x), float(y)) for x, y in root.getShape()]
         if _polyline_length(shape) > advisory_range_m:
@@ -322,6 +329,7 @@ def derive_maps(
             tuple(polyline),
             float(min(max(root.getWidth(), 0.1), 10.0)),
             _merge_nodes(polyline, merges),
+            others,
         )
         edge_id = root.getEdge().getID()
         by_signal.setdefault(tls_id, {}).setdefault(edge_id, []).append((lane, limit))
@@ -418,6 +426,7 @@ def _approaches(edges: Mapping[str, list[tuple[_LaneDraft, float]]]) -> tuple[Ap
                 width=d.width,
                 speed_limit=None if lim == limit else lim,
                 merge_nodes=d.merge_nodes,
+                movement_groups=d.movement_groups,
             )
             for d, lim in sorted(drafts, key=lambda x: x[0].lane_id)
         )
