@@ -21,7 +21,7 @@ from cvadvisory.sumo.maps import (
     lane_length,
     maps_from_net,
 )
-from cvadvisory.sumo.mapview import running_programs, summary
+from cvadvisory.sumo.mapview import running_programs, scenario_maps, summary
 from cvadvisory.sumo.scenario import Scenario, builtin_sumocfg, ensure_corridor_net
 
 PASUBIO = Path(__file__).resolve().parents[2] / ".." / "shared" / "scenarios" / "bologna-pasubio"
@@ -72,10 +72,13 @@ def test_corridor_maps() -> None:
     _no_shared_lanes(infos)
 
 
-def test_paths_run_upstream_through_unsignalised_junctions() -> None:
-    """Arterial K2: the 2 -> 3 lane bay node is crossed; the bay lane's path starts at the split."""
-    net = _net(Scenario.from_sumocfg(builtin_sumocfg("arterial", "low")).net)
-    maps, infos = derive_maps(net)
+def test_paths_run_upstream_through_unsignalised_junctions(tmp_path: Path) -> None:
+    """Arterial K2: the 2 -> 3 lane bay node is crossed; the bay lane's path starts at the split,
+    and the lane that also feeds the bay (a lead left phase: another signal) carries the bay's
+    movement."""
+    net, maps, infos = scenario_maps(
+        Scenario.from_sumocfg(builtin_sumocfg("arterial", "low")), tmp_path
+    )
     assert sorted(m.signal_id for m in maps) == ["K1", "K2", "K3", "K4", "K5"]
     paths = {p.lane_id: p for p in infos}
     through = paths["B2e_K2_1"]  # fed by K1_B2e_1, which also feeds the left bay B2e_K2_2
@@ -84,6 +87,9 @@ def test_paths_run_upstream_through_unsignalised_junctions() -> None:
     bay = paths["B2e_K2_2"]
     assert bay.lanes == ("B2e_K2_2",) and bay.start == "shared" and bay.signal_group == "13"
     assert paths["B2e_K2_0"].lanes == ("K1_B2e_0", "B2e_K2_0")
+    lanes = {ln.lane_id: ln for m in maps for ap in m.approaches for ln in ap.lanes}
+    assert "13" in lanes["B2e_K2_1"].movement_groups
+    assert "13" not in lanes["B2e_K2_0"].movement_groups
     _no_shared_lanes(infos)
     # polylines are stitched in travel order through every lane of the path and end on the
     # stop line; nothing of the bay node's internal lanes is missing (length adds up)
@@ -318,3 +324,68 @@ def test_a_lanes_other_connections_are_its_movement_groups(tmp_path: Path) -> No
     assert lane.signal_group == links["s"]
     assert set(lane.movement_groups) == {links["r"], links["l"]}
     assert imap.signal_groups == set(links.values())
+
+
+def _bay_net(tmp_path: Path, side_road: bool = False) -> sumolib.net.Net:
+    """W_B (1 lane) widens at B into B_J: lane 0 turns right (link 0) and goes through (link
+    1) at signal J, lane 1 is a left-turn bay (link 2). With `side_road`, Q_B joins at B, so B
+    is a junction rather than a node of one road."""
+    side = [("Q_B", "B_J", 0, 0)] if side_road else []
+    tmp_path.mkdir(exist_ok=True)
+    (tmp_path / "b.nod.xml").write_text(
+        '<nodes><node id="W" x="0" y="0"/><node id="B" x="300" y="0" type="priority"/>'
+        '<node id="J" x="400" y="0" type="traffic_light"/><node id="E" x="700" y="0"/>'
+        '<node id="N" x="400" y="300"/><node id="S" x="400" y="-300"/>'
+        + ('<node id="Q" x="300" y="-300"/>' if side_road else "")
+        + "</nodes>"
+    )
+    (tmp_path / "b.edg.xml").write_text(
+        '<edges><edge id="W_B" from="W" to="B" numLanes="1" speed="13.9"/>'
+        '<edge id="B_J" from="B" to="J" numLanes="2" speed="13.9"/>'
+        + "".join(f'<edge id="J_{b}" from="J" to="{b}" numLanes="1" speed="13.9"/>' for b in "ENS")
+        + ('<edge id="Q_B" from="Q" to="B" numLanes="1" speed="13.9"/>' if side_road else "")
+        + "</edges>"
+    )
+    (tmp_path / "b.con.xml").write_text(
+        "<connections>"
+        + "".join(f'<connection from="{a}" to="{b}" fromLane="{i}" toLane="{j}"/>'
+                  for a, b, i, j in [("W_B", "B_J", 0, 0), ("W_B", "B_J", 0, 1),
+                                     ("B_J", "J_S", 0, 0), ("B_J", "J_E", 0, 0),
+                                     ("B_J", "J_N", 1, 0), *side])
+        + "</connections>"
+    )  # fmt: skip
+    subprocess.run(
+        [sumolib.checkBinary("netconvert"), "-n", "b.nod.xml", "-e", "b.edg.xml", "-x",
+         "b.con.xml", "-o", "b.net.xml", "--no-turnarounds", "true"],
+        cwd=tmp_path, check=True, capture_output=True,
+    )  # fmt: skip
+    return _net(tmp_path / "b.net.xml")
+
+
+def test_a_lane_feeding_a_bay_carries_the_bays_movements(tmp_path: Path) -> None:
+    """A lane feeding lanes with different signals (a bay with its own phase) is planned on
+    the union of their greens: which one its vehicles head for is unknown until they pick a
+    lane. Where the signals agree in every phase it is an ordinary widening."""
+    net = _bay_net(tmp_path)
+    protected_left = ["GGr", "yyr", "rrG", "rry", "rrr"]  # the bay has its own phase
+    permitted_left = ["GGG", "yyy", "rrr"]  # one signal for every movement
+    for states, expect in [
+        (None, {"0", "2"}),  # no program: different links, different signals
+        (protected_left, {"0", "2"}),
+        (permitted_left, {"0"}),  # only the lane's own right turn
+    ]:
+        maps, infos = derive_maps(net, None, DEFAULT_RANGE_M,
+                                  None if states is None else {"J": states})  # fmt: skip
+        paths = {p.lane_id: p for p in infos}
+        assert paths["B_J_0"].lanes == ("W_B_0", "B_J_0") and paths["B_J_0"].start == "boundary"
+        assert paths["B_J_1"].lanes == ("B_J_1",) and paths["B_J_1"].start == "shared"
+        _no_shared_lanes(infos)
+        lanes = {ln.lane_id: ln for ap in maps[0].approaches for ln in ap.lanes}
+        assert lanes["B_J_0"].signal_group == "1" and set(lanes["B_J_0"].movement_groups) == expect
+        assert lanes["B_J_1"].movement_groups == ()
+    # a lane forking at a junction is not a bay: its vehicles may leave on the side road's
+    # approach; the path keeps the through lane's groups (the preferred-successor rule)
+    maps, _ = derive_maps(_bay_net(tmp_path / "side", side_road=True), None, DEFAULT_RANGE_M,
+                          {"J": protected_left})  # fmt: skip
+    lanes = {ln.lane_id: ln for ap in maps[0].approaches for ln in ap.lanes}
+    assert set(lanes["B_J_0"].movement_groups) == {"0"}

@@ -64,7 +64,7 @@ def scenario_intersections(
     on its configuration for the running programs; no step is simulated)."""
     import sumolib
 
-    from ..sumo.maps import maps_from_net
+    from ..sumo.maps import maps_for_programs
     from ..sumo.mapview import running_programs
     from ..sumo.scenario import Scenario
     from ..sumo.signal_ids import scenario_signal_ids
@@ -73,8 +73,7 @@ def scenario_intersections(
     ids = scenario_signal_ids(sc)
     programs = running_programs(sc, workdir / "sumo")
     net = sumolib.net.readNet(str(sc.net), withInternal=True)
-    usable = {sid: set(p.groups) for sid, p in programs.items()}
-    maps = [m for m in maps_from_net(net, usable, range_m) if m.signal_id in programs]
+    maps = maps_for_programs(net, programs, range_m)[0]
     plans = {m.signal_id: tuple(programs[m.signal_id].plan) for m in maps}
     return ids, maps, plans
 

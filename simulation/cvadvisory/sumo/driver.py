@@ -33,7 +33,7 @@ from ..cloud.api import CloudSession
 from .controllers import CloudAdvisor, glosa_options
 from .demand import measured_per_lane, nominal_per_lane
 from .intersections import ProgramPhase, green_links
-from .maps import DEFAULT_RANGE_M, maps_from_net
+from .maps import DEFAULT_RANGE_M, maps_for_programs, maps_from_net
 from .measures import CV_FIELDS, MeasureCollector, cv_records, read_tripinfo
 from .progress import RunHorizon, SimProgress
 from .runfiles import prepare_run_files
@@ -259,9 +259,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
             session = stack.enter_context(session_factory(scenario_signal_ids(sc)))
         ts = stack.enter_context(_sumo(cmd, cfg.gui))
         programs = _programs(ts)
-        usable = {sid: set(p.groups) for sid, p in programs.items()}
-        maps: list[IntersectionMap] = maps_from_net(net, usable, cfg.map_range_m)
-        maps = [m for m in maps if m.signal_id in programs]
+        maps: list[IntersectionMap] = maps_for_programs(net, programs, cfg.map_range_m)[0]
         if session is not None:
             served = set(session.names.signal_streams)
             maps = [m for m in maps if m.signal_id in served]

@@ -15,7 +15,10 @@ on a lane always matches one place (``mapmatch``):
   connection first, then the successor laterally in line with it (smallest offset between the
   lane's end and the successor's start), then the id. The other successors' paths begin where
   they branch off: a vehicle bound for the bay is matched to the through lane until it enters
-  the bay (a BSM does not tell intent);
+  the bay (a BSM does not tell intent). So where the road widens into a bay whose signal
+  differs from the through lane's (its states differ in some phase of the running program,
+  `link_states`; without it, where the links differ), the through lane carries the bay's groups
+  as movement groups too (docs/TUNING.md item 19);
 - merge: of the lanes whose preferred successor is the same lane, the path continues through the
   straight one, then the one on the higher-priority edge, then the one in line, then the id;
   the others (a side street joining at an unsignalised junction) are not in any MAP, and their
@@ -43,6 +46,9 @@ from pathlib import Path
 import sumolib
 
 from advisory.messages import Approach, IntersectionMap, Lane
+
+from .intersections import link_class
+from .v2x import SignalProgram
 
 DEFAULT_RANGE_M = 600.0
 # Vehicle classes a MAP lane must allow one of (sidewalks and bike lanes are not approaches).
@@ -185,12 +191,15 @@ def derive_maps(
     net: sumolib.net.Net | Path | str,
     usable_groups: Mapping[str, set[str]] | None = None,
     advisory_range_m: float = DEFAULT_RANGE_M,
+    link_states: Mapping[str, Sequence[str]] | None = None,
 ) -> tuple[list[IntersectionMap], list[PathInfo]]:
     """MAPs of every traffic light with a mapped lane, and how each path was built.
 
     `net` should be read with internal edges (a path is stitched through junctions with them).
     usable_groups: signal id -> groups the running program ever shows green (lanes with none
     are left out: no SPaT could describe them); None: every controlled link.
+    link_states: signal id -> the running program's phase states; links whose states agree in
+    every phase count as one signal at a diverge (None: only equal link indices do).
     """
     if advisory_range_m <= 0:
         raise ValueError("advisory_range_m must be positive")
@@ -281,6 +290,30 @@ def derive_maps(
     for lk in preferred.values():
         children.setdefault(lk.succ.getID(), []).append(lk)
 
+    def root_of(lid: str) -> str:
+        """The stop-line lane that `lid`'s path leads to."""
+        while lid not in roots:
+            lid = preferred[lid].succ.getID()
+        return lid
+
+    def signals(root: str) -> frozenset[tuple[str, ...]]:
+        """The signals of a stop-line lane's movements (states in every phase, else link ids)."""
+        tls_id, (group, others) = roots[root]
+        states = None if link_states is None else link_states.get(tls_id)
+        return frozenset(
+            (tls_id, str(i)) if states is None else tuple(link_class(ph[int(i)]) for ph in states)
+            for i in (group, *others)
+        )
+
+    def bays(lid: str) -> list[str]:
+        """The stop-line lanes a lane feeds where its road widens (a node of one road, not a
+        junction), when their signals differ (a turn bay with its own phase); else none."""
+        links = succ_links.get(lid, [])
+        if not links or _is_junction(links[0]):
+            return []
+        ends = sorted({root_of(lk.succ.getID()) for lk in links})
+        return ends if len({signals(r) for r in ends}) > 1 else []
+
     infos: list[PathInfo] = []
     by_signal: dict[str, dict[str, list[tuple[_LaneDraft, float]]]] = {}
     for root_id, (tls_id, (group, others)) in roots.items():
@@ -312,6 +345,11 @@ def derive_maps(
                     start = "shared"
                 break
             lk = min(cands, key=_merge_key)
+            # A lane feeding a bay carries the bay's movements too (its vehicles' movement is
+            # unknown until they pick a lane): planned on the union of their greens.
+            for r in bays(lk.pred.getID()):
+                if roots[r][0] == tls_id:  # one SPaT cannot cover a fork to another signal
+                    others = (*others, roots[r][1][0], *roots[r][1][1])
             if _is_junction(lk):
                 merges.append(length)
             step = [*_via_pieces(lk), [(float(x), float(y)) for x, y in lk.pred.getShape()]]
@@ -329,7 +367,7 @@ def derive_maps(
             tuple(polyline),
             float(min(max(root.getWidth(), 0.1), 10.0)),
             _merge_nodes(polyline, merges),
-            others,
+            tuple(sorted(set(others) - {group}, key=int)),
         )
         edge_id = root.getEdge().getID()
         by_signal.setdefault(tls_id, {}).setdefault(edge_id, []).append((lane, limit))
@@ -438,9 +476,29 @@ def maps_from_net(
     net: sumolib.net.Net | Path | str,
     usable_groups: Mapping[str, set[str]] | None = None,
     advisory_range_m: float = DEFAULT_RANGE_M,
+    link_states: Mapping[str, Sequence[str]] | None = None,
 ) -> list[IntersectionMap]:
     """One MAP per traffic light of the net that has a mapped lane (see the module docstring)."""
-    return derive_maps(net, usable_groups, advisory_range_m)[0]
+    return derive_maps(net, usable_groups, advisory_range_m, link_states)[0]
+
+
+def maps_for_programs(
+    net: sumolib.net.Net | Path | str,
+    programs: Mapping[str, SignalProgram],
+    advisory_range_m: float = DEFAULT_RANGE_M,
+) -> tuple[list[IntersectionMap], list[PathInfo]]:
+    """derive_maps for the programs SUMO runs: the signals that have one, the links they show
+    green, their states at diverges."""
+    maps, infos = derive_maps(
+        net,
+        {sid: set(p.groups) for sid, p in programs.items()},
+        advisory_range_m,
+        {sid: [ph.state for ph in p.phases] for sid, p in programs.items()},
+    )
+    return (
+        [m for m in maps if m.signal_id in programs],
+        [p for p in infos if p.signal_id in programs],
+    )
 
 
 def lane_length(lane: Lane) -> float:

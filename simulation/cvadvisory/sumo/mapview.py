@@ -17,7 +17,7 @@ import sumolib
 from advisory.messages import IntersectionMap
 
 from .controllers import MPH
-from .maps import DEFAULT_RANGE_M, PathInfo, derive_maps
+from .maps import DEFAULT_RANGE_M, PathInfo, maps_for_programs
 from .runfiles import prepare_run_files
 from .scenario import Scenario
 from .v2x import SignalProgram
@@ -45,10 +45,8 @@ def scenario_maps(
 ) -> tuple[sumolib.net.Net, list[IntersectionMap], list[PathInfo]]:
     programs = running_programs(scenario, workdir)
     net = sumolib.net.readNet(str(scenario.net), withInternal=True)
-    usable = {sid: set(p.groups) for sid, p in programs.items()}
-    maps, infos = derive_maps(net, usable, range_m)
-    keep = {m.signal_id for m in maps} & set(programs)
-    return net, [m for m in maps if m.signal_id in keep], [p for p in infos if p.signal_id in keep]
+    maps, infos = maps_for_programs(net, programs, range_m)
+    return net, maps, infos
 
 
 def _span(values: Sequence[float]) -> str:
