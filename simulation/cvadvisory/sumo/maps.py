@@ -476,10 +476,9 @@ def maps_from_net(
     net: sumolib.net.Net | Path | str,
     usable_groups: Mapping[str, set[str]] | None = None,
     advisory_range_m: float = DEFAULT_RANGE_M,
-    link_states: Mapping[str, Sequence[str]] | None = None,
 ) -> list[IntersectionMap]:
     """One MAP per traffic light of the net that has a mapped lane (see the module docstring)."""
-    return derive_maps(net, usable_groups, advisory_range_m, link_states)[0]
+    return derive_maps(net, usable_groups, advisory_range_m)[0]
 
 
 def maps_for_programs(
