@@ -2,11 +2,21 @@
 
 from __future__ import annotations
 
+import math
+
 import pytest
 from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
 from advisory.mapmatch import MatchedVehicle
-from advisory.messages import AdvisoryParams, MovementEvent, SignalState, SPaT
+from advisory.messages import (
+    AdvisoryParams,
+    Branch,
+    IntersectionMap,
+    Lane,
+    MovementEvent,
+    SignalState,
+    SPaT,
+)
 from advisory.planner import plan_intersection
 from advisory.platoons import (
     GreenWindow,
@@ -287,3 +297,60 @@ def test_a_lane_with_a_right_turn_that_is_never_red_is_not_held() -> None:
     shared = imap.model_copy(update={"approaches": approaches})
     plan = plan_intersection(s, shared, bsms, P)
     assert [(p.window, p.restricted) for p in plan.platoons] == [(0, False)]
+
+
+def _with_branch(
+    imap: IntersectionMap, lane_id: str, at_m: float, groups: tuple[str, ...]
+) -> IntersectionMap:
+    """The MAP with a branch (a bay towards `groups`) at_m before `lane_id`'s stop line."""
+
+    def branched(ln: Lane) -> Lane:
+        (x0, y0), (x1, y1) = ln.polyline
+        f = at_m / math.dist((x0, y0), (x1, y1))
+        mid = (x1 - f * (x1 - x0), y1 - f * (y1 - y0))
+        return ln.model_copy(
+            update={"polyline": ((x0, y0), mid, (x1, y1)),
+                    "branches": (Branch(node=1, groups=groups),)}
+        )  # fmt: skip
+
+    approaches = tuple(
+        a.model_copy(
+            update={"lanes": tuple(branched(ln) if ln.lane_id == lane_id else ln
+                                   for ln in a.lanes)}
+        )
+        for a in imap.approaches
+    )  # fmt: skip
+    return imap.model_copy(update={"approaches": approaches})
+
+
+def test_upstream_of_a_branch_a_lane_is_planned_on_the_union_past_it_on_its_own() -> None:
+    # main red for 30 s, side green for 24 s; E_0 branches 75 m before its stop line into a bay
+    # whose movement is "side"
+    imap = _with_branch(four_way_map(), "E_0", 75.0, ("side",))
+    s = spat(main=(SignalState.RED, 30.0), side=(SignalState.GREEN, 24.0))
+    assert imap.signal_groups == {"main", "side"}
+
+    def platoons(*at: float) -> list[tuple[int, bool, int]]:
+        bsms = [bsm_on(imap, "E_0", d, S_MAX, f"v{d:g}") for d in at]
+        plan = plan_intersection(s, imap, bsms, P)
+        return [(p.window, p.restricted, len(p.vehicles)) for p in plan.platoons]
+
+    assert platoons(50.0) == [(1, True, 1)]  # past the split: it goes straight, held for main
+    assert platoons(100.0) == [(0, False, 1)]  # before it: may turn on the green side movement
+    # behind a held vehicle it is held too (it cannot pass it), but as a platoon of its own:
+    # its windows are another lane's
+    assert platoons(50.0, 100.0) == [(1, True, 1), (1, True, 1)]
+    plain = plan_intersection(s, four_way_map(), [bsm_on(imap, "E_0", d, S_MAX, f"v{d:g}")
+                                                  for d in (50.0, 100.0)], P)  # fmt: skip
+    assert [len(p.vehicles) for p in plain.platoons] == [2]
+
+
+def test_branch_nodes_are_interior_and_increasing() -> None:
+    lane = four_way_map().approaches[0].lanes[0]
+    pts = (lane.polyline[0], (-50.0, -1.6), (-30.0, -1.6), lane.polyline[1])
+    with pytest.raises(ValueError, match="interior"):
+        Lane(lane_id="x", signal_group="main", polyline=pts,
+             branches=(Branch(node=3, groups=("side",)),))  # fmt: skip
+    with pytest.raises(ValueError, match="increasing"):
+        Lane(lane_id="x", signal_group="main", polyline=pts,
+             branches=(Branch(node=2, groups=("a",)), Branch(node=1, groups=("b",))))  # fmt: skip

@@ -75,7 +75,7 @@ def test_corridor_maps() -> None:
 def test_paths_run_upstream_through_unsignalised_junctions(tmp_path: Path) -> None:
     """Arterial K2: the 2 -> 3 lane bay node is crossed; the bay lane's path starts at the split,
     and the lane that also feeds the bay (a lead left phase: another signal) carries the bay's
-    movement."""
+    movement upstream of the split."""
     net, maps, infos = scenario_maps(
         Scenario.from_sumocfg(builtin_sumocfg("arterial", "low")), tmp_path
     )
@@ -88,8 +88,12 @@ def test_paths_run_upstream_through_unsignalised_junctions(tmp_path: Path) -> No
     assert bay.lanes == ("B2e_K2_2",) and bay.start == "shared" and bay.signal_group == "13"
     assert paths["B2e_K2_0"].lanes == ("K1_B2e_0", "B2e_K2_0")
     lanes = {ln.lane_id: ln for m in maps for ap in m.approaches for ln in ap.lanes}
-    assert "13" in lanes["B2e_K2_1"].movement_groups
-    assert "13" not in lanes["B2e_K2_0"].movement_groups
+    # upstream of the split (B2e_K2's start) the through lane's vehicles may be bound for the bay
+    branches = lanes["B2e_K2_1"].branches
+    assert [b.groups for b in branches] == [("13",)]
+    split = lanes["B2e_K2_1"].polyline[branches[0].node]
+    assert math.dist(split, net.getLane("B2e_K2_1").getShape()[0]) < 0.01
+    assert "13" not in lanes["B2e_K2_1"].movement_groups and not lanes["B2e_K2_0"].branches
     _no_shared_lanes(infos)
     # polylines are stitched in travel order through every lane of the path and end on the
     # stop line; nothing of the bay node's internal lanes is missing (length adds up)
@@ -362,17 +366,18 @@ def _bay_net(tmp_path: Path, side_road: bool = False) -> sumolib.net.Net:
     return _net(tmp_path / "b.net.xml")
 
 
-def test_a_lane_feeding_a_bay_carries_the_bays_movements(tmp_path: Path) -> None:
-    """A lane feeding lanes with different signals (a bay with its own phase) is planned on
-    the union of their greens: which one its vehicles head for is unknown until they pick a
-    lane. Where the signals agree in every phase it is an ordinary widening."""
+def test_a_lane_feeding_a_bay_carries_the_bays_movements_upstream(tmp_path: Path) -> None:
+    """A lane feeding lanes with different signals (a bay with its own phase) branches: before
+    the split its vehicles may head for either (unknown until they pick a lane), past it they
+    have chosen. Where the signals agree in every phase it is an ordinary widening."""
     net = _bay_net(tmp_path)
+    split = net.getLane("B_J_0").getShape()[0]
     protected_left = ["GGr", "yyr", "rrG", "rry", "rrr"]  # the bay has its own phase
     permitted_left = ["GGG", "yyy", "rrr"]  # one signal for every movement
-    for states, expect in [
-        (None, {"0", "2"}),  # no program: different links, different signals
-        (protected_left, {"0", "2"}),
-        (permitted_left, {"0"}),  # only the lane's own right turn
+    for states, bay in [
+        (None, [("2",)]),  # no program: different links, different signals
+        (protected_left, [("2",)]),
+        (permitted_left, []),
     ]:
         maps, infos = derive_maps(net, None, DEFAULT_RANGE_M,
                                   None if states is None else {"J": states})  # fmt: skip
@@ -381,11 +386,15 @@ def test_a_lane_feeding_a_bay_carries_the_bays_movements(tmp_path: Path) -> None
         assert paths["B_J_1"].lanes == ("B_J_1",) and paths["B_J_1"].start == "shared"
         _no_shared_lanes(infos)
         lanes = {ln.lane_id: ln for ap in maps[0].approaches for ln in ap.lanes}
-        assert lanes["B_J_0"].signal_group == "1" and set(lanes["B_J_0"].movement_groups) == expect
-        assert lanes["B_J_1"].movement_groups == ()
+        through = lanes["B_J_0"]
+        assert through.signal_group == "1" and through.movement_groups == ("0",)  # right turn
+        assert [b.groups for b in through.branches] == bay
+        assert all(math.dist(through.polyline[b.node], split) < 0.01 for b in through.branches)
+        assert maps[0].signal_groups == {"0", "1", "2"}
+        assert lanes["B_J_1"].movement_groups == () and lanes["B_J_1"].branches == ()
     # a lane forking at a junction is not a bay: its vehicles may leave on the side road's
     # approach; the path keeps the through lane's groups (the preferred-successor rule)
     maps, _ = derive_maps(_bay_net(tmp_path / "side", side_road=True), None, DEFAULT_RANGE_M,
                           {"J": protected_left})  # fmt: skip
     lanes = {ln.lane_id: ln for ap in maps[0].approaches for ln in ap.lanes}
-    assert set(lanes["B_J_0"].movement_groups) == {"0"}
+    assert lanes["B_J_0"].movement_groups == ("0",) and lanes["B_J_0"].branches == ()

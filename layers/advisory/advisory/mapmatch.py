@@ -69,6 +69,8 @@ class LaneInfo:
     # upstream end and its merge nodes
     entries: tuple[float, ...]
     movement_groups: tuple[str, ...] = ()  # Lane.movement_groups
+    # Lane.branches: (distance (m) of the branch node from the stop line, its groups)
+    branches: tuple[tuple[float, tuple[str, ...]], ...] = ()
 
 
 class PreparedMap:
@@ -102,6 +104,7 @@ class PreparedMap:
                         total,
                         entries,
                         lane.movement_groups,
+                        tuple((total - from_start[b.node], b.groups) for b in lane.branches),
                     )
                 )
                 after = 0.0

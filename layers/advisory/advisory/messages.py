@@ -221,6 +221,18 @@ class SPaT(_Strict):
         return sum(p.green_s + p.yellow_s + p.all_red_s for p in self.plan)
 
 
+class Branch(_Strict):
+    """Where another lane branches off this one (the road widens into a turn bay).
+
+    node: the polyline node where the branch begins; groups: the branch's signal groups. A
+    vehicle upstream of the node may still change into the branch (a BSM does not tell its
+    movement), so it is planned on the union with these greens; past the node it has chosen.
+    """
+
+    node: Annotated[int, Strict()]
+    groups: tuple[Id, ...] = Field(min_length=1, max_length=MAX_SIGNAL_GROUPS)
+
+
 class Lane(_Strict):
     """Approach lane: centre line (x, y) in travel order, its last point on the stop line.
 
@@ -233,6 +245,7 @@ class Lane(_Strict):
     signalGroup) where they differ from ``signal_group``, such as a right turn that is never
     red beside a signalised through movement. The cloud does not know which movement a vehicle
     will take, so the lane is planned on the union of their greens.
+    branches: the lanes that branch off this one before its stop line (``Branch``).
     """
 
     lane_id: Id
@@ -244,10 +257,15 @@ class Lane(_Strict):
         default=(), max_length=MAX_POLYLINE_POINTS
     )
     movement_groups: tuple[Id, ...] = Field(default=(), max_length=MAX_SIGNAL_GROUPS)
+    branches: tuple[Branch, ...] = Field(default=(), max_length=MAX_POLYLINE_POINTS)
 
     @model_validator(mode="after")
     def _non_degenerate(self) -> Self:
         inner = len(self.polyline) - 1
+        if any(not 0 < b.node < inner for b in self.branches):
+            raise ValueError(f"branch nodes must be interior polyline nodes (1..{inner - 1})")
+        if any(a.node >= b.node for a, b in itertools.pairwise(self.branches)):
+            raise ValueError("branch nodes must be strictly increasing")
         if any(not 0 < i < inner for i in self.merge_nodes):
             raise ValueError(f"merge_nodes must be interior polyline nodes (1..{inner - 1})")
         if any(a >= b for a, b in itertools.pairwise(self.merge_nodes)):
@@ -288,7 +306,8 @@ class IntersectionMap(_Strict):
     def signal_groups(self) -> set[str]:
         return {
             g for a in self.approaches for lane in a.lanes
-            for g in (lane.signal_group, *lane.movement_groups)
+            for g in (lane.signal_group, *lane.movement_groups,
+                      *(g for b in lane.branches for g in b.groups))
         }  # fmt: skip
 
     def check_spat(self, spat: SPaT) -> None:

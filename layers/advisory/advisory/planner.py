@@ -13,7 +13,8 @@ Steps (paper §3.2.1-3.2.2, see platoons.py and leader.py for the rules):
    every tick late;
 3. map matching (mapmatch.py), unmatched vehicles rejected with the matcher's reason;
 4. per lane: green windows of its signal group (the union with its other movements' groups,
-   ``Lane.movement_groups``), nearest-first target arrivals and platoons;
+   ``Lane.movement_groups``, and upstream of a ``Lane.branches`` node with the branch's too),
+   nearest-first target arrivals and platoons;
 5. free platoons (every vehicle passes as it would unadvised): one FREE advisory per vehicle
    (no restriction, see messages.SolverStatus); restricted platoons: the leader's advisory and
    one PlatoonTask when it has followers.
@@ -160,14 +161,20 @@ def plan_intersection(
         vehicles = by_lane.get(lane.lane_id)
         if not vehicles:
             continue
+
+        def windows_for(key: tuple[str, ...]) -> tuple[GreenWindow, ...]:
+            if key not in windows_of:
+                windows_of[key] = union_windows(
+                    [green_windows(spat, g, params.max_green_windows) for g in key],
+                    params.max_green_windows,
+                )
+            return windows_of[key]
+
         key = (lane.signal_group, *lane.movement_groups)
-        windows = windows_of.get(key)
-        if windows is None:
-            windows = union_windows(
-                [green_windows(spat, g, params.max_green_windows) for g in key],
-                params.max_green_windows,
-            )
-            windows_of[key] = windows
+        upstream: list[tuple[float, tuple[GreenWindow, ...]]] = []
+        for distance, groups in sorted(lane.branches):
+            key = (*key, *(g for g in groups if g not in key))
+            upstream.append((distance, windows_for(key)))
         planned.append(
             form_platoons(
                 spat.signal_id,
@@ -176,9 +183,10 @@ def plan_intersection(
                 lane.signal_group,
                 lane.speed_limit,
                 vehicles,
-                windows,
+                windows_for((lane.signal_group, *lane.movement_groups)),
                 params,
                 lane.entries,
+                upstream,
             )
         )
     saturated = any(pl.window >= 2 for lane_platoons in planned for pl in lane_platoons)

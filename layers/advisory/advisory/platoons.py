@@ -33,8 +33,8 @@ Platoon splits: a lane's ordered vehicles start a new platoon when (a) the windo
 (b) the difference of eq 2 earliest arrivals to the predecessor exceeds
 ``platoon_split_headway_s`` (a free-flow time headway; it stays small inside a stopped queue,
 unlike a distance/speed headway), (c) the platoon already holds ``max_platoon_size`` vehicles
-(leader included), or (d) free and restricted vehicles meet. The leader is the platoon's first
-(nearest) vehicle.
+(leader included), (d) free and restricted vehicles meet, or (e) a branch node lies between
+them (planned on different windows). The leader is the platoon's first (nearest) vehicle.
 """
 
 from __future__ import annotations
@@ -249,6 +249,8 @@ class LanePlan:
     earliest: tuple[float, ...]
     unsignalised: tuple[float, ...] = ()  # c_j: arrival without any signal
     restricted: tuple[bool, ...] = ()
+    stage: tuple[int, ...] = ()  # which windows each vehicle is planned on: 0 the lane's own,
+    # i >= 1 the i-th ``upstream`` entry
 
 
 def expected_cruise_speed(
@@ -301,12 +303,16 @@ def plan_lane(
     params: AdvisoryParams,
     lengths: ArrayLike | None = None,
     entries: Sequence[float] = (),
+    upstream: Sequence[tuple[float, Sequence[GreenWindow]]] = (),
 ) -> LanePlan:
     """Target arrival and window of each vehicle of one lane, given nearest first.
 
     entries: distances (m) from the stop line where traffic enters the lane (its upstream end
     and the junctions inside it, ``LaneInfo.entries``); a vehicle less than
     ``entry_buffer_m`` past one is never restricted.
+    upstream: (distance from the stop line, windows) in increasing distance: a vehicle farther
+    than the distance is planned on those windows (upstream of a branch, ``LaneInfo.branches``);
+    its first candidate is the window in which its predecessor arrives, or the next.
     """
     d = np.asarray(distances, dtype=np.float64)
     s = np.asarray(speeds, dtype=np.float64)
@@ -320,15 +326,24 @@ def plan_lane(
         else np.full(d.shape, params.discharge_headway_s)
     )
     own = np.where(s > _CRAWL_MPS, d / np.maximum(s, _CRAWL_MPS), np.inf)
+    sets = [windows, *(ws for _d, ws in upstream)]
     w_idx: list[int] = []
+    stages: list[int] = []
     targets: list[float] = []
     free: list[float] = []
     restricted: list[bool] = []
-    w = 0
+    w = stage = 0
     prev = prev_free = prev_own = -np.inf
-    last = len(windows) - 1
     for j in range(d.shape[0]):
         e, hj, va = float(eta[j]), float(heads[j]), float(v_arr[j])
+        now = sum(float(d[j]) > dist for dist, _ws in upstream)
+        if now != stage:
+            stage, windows = now, sets[now]
+            w = next(
+                (i for i, win in enumerate(windows) if win.yellow_until >= prev - _EPS_S),
+                len(windows) - 1,
+            )
+        last = len(windows) - 1
         while True:
             a = max(e, prev + hj, windows[w].start)
             if w == last or bool(passes_within_eq1(a, yellow_deadline(windows[w], va, params))):
@@ -351,11 +366,12 @@ def plan_lane(
             limited = False
         restricted.append(limited or not params.free_vehicles)
         w_idx.append(w)
+        stages.append(stage)
         targets.append(a)
         free.append(c)
         prev, prev_free = a, c
     return LanePlan(tuple(w_idx), tuple(targets), tuple(eta.tolist()), tuple(free),
-                    tuple(restricted))  # fmt: skip
+                    tuple(restricted), tuple(stages))  # fmt: skip
 
 
 def form_platoons(
@@ -368,8 +384,10 @@ def form_platoons(
     windows: Sequence[GreenWindow],
     params: AdvisoryParams,
     entries: Sequence[float] = (),
+    upstream: Sequence[tuple[float, Sequence[GreenWindow]]] = (),
 ) -> tuple[Platoon, ...]:
-    """Split one lane's vehicles (any order; sorted here nearest first) into platoons."""
+    """Split one lane's vehicles (any order; sorted here nearest first) into platoons
+    (``upstream``: see ``plan_lane``)."""
     if not vehicles:
         return ()
     ordered = sorted(vehicles, key=lambda v: (v.distance, v.vehicle_id))
@@ -381,12 +399,15 @@ def form_platoons(
         params,
         [v.length for v in ordered],
         entries,
+        upstream,
     )
+    sets = [windows, *(ws for _d, ws in upstream)]
     groups: list[list[int]] = []
     for j in range(len(ordered)):
         new = (
             j == 0
             or lp.window_index[j] != lp.window_index[j - 1]
+            or lp.stage[j] != lp.stage[j - 1]
             or lp.earliest[j] - lp.earliest[j - 1] > params.platoon_split_headway_s
             or len(groups[-1]) >= params.max_platoon_size
             or lp.restricted[j] != lp.restricted[j - 1]
@@ -402,7 +423,7 @@ def form_platoons(
                 platoon_id=f"{signal_id}:{lane_id}:{tick}:{n}",
                 lane_id=lane_id,
                 signal_group=signal_group,
-                window=windows[lp.window_index[g[0]]].k,
+                window=sets[lp.stage[g[0]]][lp.window_index[g[0]]].k,
                 vehicles=tuple(ordered[j] for j in g),
                 speed_limit=speed_limit,
                 target_arrival_s=lp.targets[g[0]],

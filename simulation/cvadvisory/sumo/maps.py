@@ -18,7 +18,7 @@ on a lane always matches one place (``mapmatch``):
   the bay (a BSM does not tell intent). So where the road widens into a bay whose signal
   differs from the through lane's (its states differ in some phase of the running program,
   `link_states`; without it, where the links differ), the through lane carries the bay's groups
-  as movement groups too (docs/TUNING.md item 19);
+  upstream of the split (``Lane.branches``, docs/TUNING.md items 19-20);
 - merge: of the lanes whose preferred successor is the same lane, the path continues through the
   straight one, then the one on the higher-priority edge, then the one in line, then the id;
   the others (a side street joining at an unsignalised junction) are not in any MAP, and their
@@ -45,7 +45,7 @@ from pathlib import Path
 
 import sumolib
 
-from advisory.messages import Approach, IntersectionMap, Lane
+from advisory.messages import Approach, Branch, IntersectionMap, Lane
 
 from .intersections import link_class
 from .v2x import SignalProgram
@@ -83,6 +83,7 @@ class _LaneDraft:
     width: float
     merge_nodes: tuple[int, ...]
     movement_groups: tuple[str, ...]
+    branches: tuple[Branch, ...]
 
 
 @dataclass(frozen=True)
@@ -327,6 +328,7 @@ def derive_maps(
         start = "boundary"
         current, seen = root_id, {root_id}
         merges: list[float] = []  # distances from the stop line of the junctions crossed
+        splits: list[tuple[float, tuple[str, ...]]] = []  # (distance, groups) of the bays
         while True:
             if length >= advisory_range_m:
                 start = "range"
@@ -345,11 +347,16 @@ def derive_maps(
                     start = "shared"
                 break
             lk = min(cands, key=_merge_key)
-            # A lane feeding a bay carries the bay's movements too (its vehicles' movement is
-            # unknown until they pick a lane): planned on the union of their greens.
-            for r in bays(lk.pred.getID()):
-                if roots[r][0] == tls_id:  # one SPaT cannot cover a fork to another signal
-                    others = (*others, roots[r][1][0], *roots[r][1][1])
+            # Upstream of a bay its movements are possible too (a vehicle's movement is unknown
+            # until it picks a lane): planned there on the union of the greens.
+            bay_groups = [
+                g
+                for r in bays(lk.pred.getID())
+                if roots[r][0] == tls_id  # one SPaT cannot cover a fork to another signal
+                for g in (roots[r][1][0], *roots[r][1][1])
+            ]
+            if bay_groups:
+                splits.append((length, tuple(bay_groups)))
             if _is_junction(lk):
                 merges.append(length)
             step = [*_via_pieces(lk), [(float(x), float(y)) for x, y in lk.pred.getShape()]]
@@ -361,13 +368,21 @@ def derive_maps(
             start = "range"
         polyline = _stitch(reversed(pieces))
         limit = min(float(ln.getSpeed()) for ln in normal)
+        movement = tuple(sorted(set(others) - {group}, key=int))
+        branches = []
+        for at, bay in splits:
+            node = _node_at(polyline, at)
+            extra = tuple(sorted(set(bay) - {group, *movement}, key=int))
+            if node is not None and extra:
+                branches.append(Branch(node=node, groups=extra))
         lane = _LaneDraft(
             root_id,
             group,
             tuple(polyline),
             float(min(max(root.getWidth(), 0.1), 10.0)),
-            _merge_nodes(polyline, merges),
-            tuple(sorted(set(others) - {group}, key=int)),
+            tuple(sorted({n for m in merges if (n := _node_at(polyline, m)) is not None})),
+            movement,
+            tuple(sorted(branches, key=lambda b: b.node)),
         )
         edge_id = root.getEdge().getID()
         by_signal.setdefault(tls_id, {}).setdefault(edge_id, []).append((lane, limit))
@@ -410,18 +425,16 @@ def _is_junction(lk: _Link) -> bool:
     return len(roads) >= 3
 
 
-def _merge_nodes(polyline: Sequence[Point], merges: Sequence[float]) -> tuple[int, ...]:
-    """Interior polyline nodes at the given distances from the stop line (J2735 mergePoint)."""
+def _node_at(polyline: Sequence[Point], distance: float) -> int | None:
+    """The interior polyline node at `distance` from the stop line (None: no such node)."""
     to_stop = [0.0]
     for a, b in itertools.pairwise(reversed(polyline)):
         to_stop.append(to_stop[-1] + math.dist(a, b))
     to_stop.reverse()
-    out: set[int] = set()
-    for m in merges:
-        i = min(range(len(to_stop)), key=lambda k: abs(to_stop[k] - m))
-        if 0 < i < len(polyline) - 1 and abs(to_stop[i] - m) < _NODE_MATCH_M:
-            out.add(i)
-    return tuple(sorted(out))
+    i = min(range(len(to_stop)), key=lambda k: abs(to_stop[k] - distance))
+    if 0 < i < len(polyline) - 1 and abs(to_stop[i] - distance) < _NODE_MATCH_M:
+        return i
+    return None
 
 
 def _via_pieces(lk: _Link) -> list[list[Point]]:
@@ -465,6 +478,7 @@ def _approaches(edges: Mapping[str, list[tuple[_LaneDraft, float]]]) -> tuple[Ap
                 speed_limit=None if lim == limit else lim,
                 merge_nodes=d.merge_nodes,
                 movement_groups=d.movement_groups,
+                branches=d.branches,
             )
             for d, lim in sorted(drafts, key=lambda x: x[0].lane_id)
         )
