@@ -12,6 +12,7 @@ import sumolib
 
 from advisory.mapmatch import PreparedMap, match_vehicles
 from advisory.messages import BSM, AdvisoryParams, Approach, IntersectionMap, Lane
+from advisory_cloud.models import intersection_to_item, item_to_intersection
 from cvadvisory.sumo.intersections import ProgramPhase, plan_from_phases
 from cvadvisory.sumo.maps import (
     DEFAULT_RANGE_M,
@@ -94,6 +95,10 @@ def test_paths_run_upstream_through_unsignalised_junctions(tmp_path: Path) -> No
     split = lanes["B2e_K2_1"].polyline[branches[0].node]
     assert math.dist(split, net.getLane("B2e_K2_1").getShape()[0]) < 0.01
     assert "13" not in lanes["B2e_K2_1"].movement_groups and not lanes["B2e_K2_0"].branches
+    text = summary(maps, infos, DEFAULT_RANGE_M)
+    assert "B2e_K2_1: also groups 13 upstream of 79 m" in text
+    k2 = next(m for m in maps if m.signal_id == "K2")  # the cloud reads the branches back
+    assert item_to_intersection(intersection_to_item(k2, (), updated_at=0.0))[0] == k2
     _no_shared_lanes(infos)
     # polylines are stitched in travel order through every lane of the path and end on the
     # stop line; nothing of the bay node's internal lanes is missing (length adds up)

@@ -518,6 +518,11 @@ def lane_length(lane: Lane) -> float:
     return _polyline_length(lane.polyline)
 
 
+def branch_points(lane: Lane) -> list[tuple[float, tuple[str, ...]]]:
+    """(distance from the stop line, groups) of each of the lane's branches."""
+    return [(_polyline_length(lane.polyline[b.node :]), b.groups) for b in lane.branches]
+
+
 def approach_length(imap: IntersectionMap) -> float:
     """Longest lane path of the MAP (m): the range within which CVs are advised."""
     return max(lane_length(ln) for ap in imap.approaches for ln in ap.lanes)

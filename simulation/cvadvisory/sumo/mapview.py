@@ -17,7 +17,7 @@ import sumolib
 from advisory.messages import IntersectionMap
 
 from .controllers import MPH
-from .maps import DEFAULT_RANGE_M, PathInfo, maps_for_programs
+from .maps import DEFAULT_RANGE_M, PathInfo, branch_points, maps_for_programs
 from .runfiles import prepare_run_files
 from .scenario import Scenario
 from .v2x import SignalProgram
@@ -78,6 +78,12 @@ def summary(maps: Sequence[IntersectionMap], infos: Sequence[PathInfo], range_m:
                 f"length {_span([p.length_m for p in ps]):>9} m  limit {limit}  "
                 f"starts at {starts}"
             )
+            for ln in ap.lanes:
+                for at, bay in branch_points(ln):
+                    lines.append(
+                        f"    {ln.lane_id}: also groups {','.join(bay)} upstream of "
+                        f"{at:.0f} m (a bay with its own phase branches off)"
+                    )
     return "\n".join(lines)
 
 
