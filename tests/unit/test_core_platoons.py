@@ -14,6 +14,7 @@ from advisory.messages import (
     IntersectionMap,
     Lane,
     MovementEvent,
+    MovementState,
     SignalState,
     SPaT,
 )
@@ -337,12 +338,37 @@ def test_upstream_of_a_branch_a_lane_is_planned_on_the_union_past_it_on_its_own(
 
     assert platoons(50.0) == [(1, True, 1)]  # past the split: it goes straight, held for main
     assert platoons(100.0) == [(0, False, 1)]  # before it: may turn on the green side movement
-    # behind a held vehicle it is held too (it cannot pass it), but as a platoon of its own:
-    # its windows are another lane's
-    assert platoons(50.0, 100.0) == [(1, True, 1), (1, True, 1)]
-    plain = plan_intersection(s, four_way_map(), [bsm_on(imap, "E_0", d, S_MAX, f"v{d:g}")
-                                                  for d in (50.0, 100.0)], P)  # fmt: skip
-    assert [len(p.vehicles) for p in plain.platoons] == [2]
+    # behind a held vehicle it is held too: it cannot pass it, and it would reach the bay
+    # after the side green either way, so it is planned as a through vehicle, in one platoon
+    assert platoons(50.0, 100.0) == [(1, True, 2)]
+
+
+def test_upstream_of_a_branch_a_vehicle_is_held_where_that_keeps_the_branch_green() -> None:
+    """A leading left (the bay green now, the through movement 12 s later): the vehicle before
+    the split is held for the through green when the left stays green with it (permitted),
+    so a vehicle bound for the bay still gets its green; when the left ends first, or may end
+    first (an actuated green's earliest end), it is not."""
+    imap = _with_branch(four_way_map(), "E_0", 75.0, ("left",))
+    now = 1000.0
+
+    def left(green_s: float, earliest_s: float | None = None) -> MovementState:
+        end = now + green_s
+        lo = end if earliest_s is None else now + earliest_s
+        return MovementState(
+            state=SignalState.GREEN, min_end=lo, max_end=end, likely_end=end,
+            upcoming=(MovementEvent(state=SignalState.YELLOW, start=end, end=end + 4.0),
+                      MovementEvent(state=SignalState.RED, start=end + 4.0, end=end + 90.0),
+                      MovementEvent(state=SignalState.GREEN, start=end + 90.0,
+                                    end=end + 90.0 + green_s)),
+        )  # fmt: skip
+
+    base = spat(now, main=(SignalState.RED, 12.0), side=(SignalState.GREEN, 8.0))
+    bsms = [bsm_on(imap, "E_0", 100.0, S_MAX, "v")]
+    for mv, expect in [(left(62.0), (1, True)), (left(10.0), (0, False)),
+                       (left(62.0, earliest_s=8.0), (0, False))]:  # fmt: skip
+        s = base.model_copy(update={"movements": {**base.movements, "left": mv}})
+        plan = plan_intersection(s, imap, bsms, P)
+        assert [(p.window, p.restricted) for p in plan.platoons] == [expect]
 
 
 def test_branch_nodes_are_interior_and_increasing() -> None:

@@ -41,7 +41,14 @@ from .messages import (
     VehicleState,
     tick_of,
 )
-from .platoons import GreenWindow, Platoon, form_platoons, green_windows, union_windows
+from .platoons import (
+    GreenWindow,
+    Platoon,
+    Upstream,
+    form_platoons,
+    green_windows,
+    union_windows,
+)
 
 FUTURE_TOLERANCE_S = 1.0
 REASON_STALE = "stale"
@@ -171,10 +178,10 @@ def plan_intersection(
             return windows_of[key]
 
         key = (lane.signal_group, *lane.movement_groups)
-        upstream: list[tuple[float, tuple[GreenWindow, ...]]] = []
+        upstream: list[Upstream] = []
         for distance, groups in sorted(lane.branches):
             key = (*key, *(g for g in groups if g not in key))
-            upstream.append((distance, windows_for(key)))
+            upstream.append(Upstream(distance, windows_for(key), windows_for(groups)))
         planned.append(
             form_platoons(
                 spat.signal_id,

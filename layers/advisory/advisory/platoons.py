@@ -58,16 +58,23 @@ class GreenWindow:
     """k = 0 current green (case I), k >= 1 the k-th next green; seconds after the SPaT time.
 
     ``yellow_end``: end of the yellow after this green (None: no yellow, = end).
+    ``sure_end``: the earliest the green may end where the controller still decides it
+    (actuated; None: at ``end``).
     """
 
     k: int
     start: float
     end: float
     yellow_end: float | None = None
+    sure_end: float | None = None
 
     @property
     def yellow_until(self) -> float:
         return self.end if self.yellow_end is None else max(self.yellow_end, self.end)
+
+    @property
+    def surely_until(self) -> float:
+        return self.end if self.sure_end is None else min(self.sure_end, self.end)
 
 
 @dataclass(frozen=True, slots=True)
@@ -138,7 +145,8 @@ def _windows_from_plan(
     windows: list[GreenWindow] = []
     if mv.state is SignalState.GREEN:
         green_end = available_time_eq3(t_remain)
-        windows.append(GreenWindow(0, 0.0, green_end, green_end + phase.yellow_s))
+        windows.append(GreenWindow(0, 0.0, green_end, green_end + phase.yellow_s,
+                                   None if t_next >= green_end else t_next))  # fmt: skip
         first = available_time_eq4(
             t_next, other_greens, [phase.yellow_s, *other_yellows], [phase.all_red_s, *other_ars]
         )
@@ -170,35 +178,36 @@ def _windows_from_events(
     """
     t0 = spat.timestamp
     lo, hi = max(mv.min_end, t0), max(mv.max_end, t0)
-    # (state, starts when the previous state ends, earliest start, latest end)
-    events = [(mv.state, False, t0, hi)]
+    # (state, starts when the previous state ends, earliest start, earliest end, latest end)
+    events = [(mv.state, False, t0, lo, hi)]
     prev_end = mv.likely_end
     for e in mv.upcoming:
         start_lo, lo, hi = lo, max(e.earliest_end, lo), max(e.latest_end, hi)
-        events.append((e.state, e.start <= prev_end + _EPS_S, start_lo, hi))
+        events.append((e.state, e.start <= prev_end + _EPS_S, start_lo, lo, hi))
         prev_end = e.end
-    greens: list[list[float]] = []  # [start, end, yellow_end] relative to t0
+    greens: list[list[float]] = []  # [start, end, yellow_end, sure_end] relative to t0
     current: int | None = None  # index into greens of the current green (window 0)
     prev_state: SignalState | None = None
-    for i, (state, contiguous, start, end) in enumerate(events):
+    for i, (state, contiguous, start, end_lo, end) in enumerate(events):
         if state is SignalState.GREEN:
             if greens and prev_state is SignalState.GREEN and contiguous:
                 greens[-1][1] = greens[-1][2] = end - t0  # contiguous greens: one window
+                greens[-1][3] = end_lo - t0
             else:
-                greens.append([start - t0, end - t0, end - t0])
+                greens.append([start - t0, end - t0, end - t0, end_lo - t0])
                 if i == 0:
                     current = 0
         elif state is SignalState.YELLOW:
             if greens and prev_state is SignalState.GREEN:
                 greens[-1][2] = end - t0
             elif i == 0:  # yellow now: window 0 is the yellow itself
-                greens.append([0.0, 0.0, end - t0])
+                greens.append([0.0, 0.0, end - t0, 0.0])
                 current = 0
         prev_state = state
     windows: list[GreenWindow] = []
     k = 0 if current is not None else 1
     for g in greens:
-        windows.append(GreenWindow(k, g[0], g[1], g[2]))
+        windows.append(GreenWindow(k, g[0], g[1], g[2], None if g[3] >= g[1] else g[3]))
         k += 1
     later = [g for i, g in enumerate(greens) if i != current]
     cycle = spat.cycle_s
@@ -209,7 +218,9 @@ def _windows_from_events(
             for g in pattern:
                 start = g[0] + n * cycle
                 if start > windows[-1].start + _EPS_S and len(windows) < max_windows:
-                    windows.append(GreenWindow(k, start, g[1] + n * cycle, g[2] + n * cycle))
+                    sure = None if g[3] >= g[1] else g[3] + n * cycle
+                    windows.append(GreenWindow(k, start, g[1] + n * cycle, g[2] + n * cycle,
+                                               sure))  # fmt: skip
                     k += 1
             n += 1
     return tuple(windows[:max_windows])
@@ -224,20 +235,34 @@ def union_windows(
     now."""
     if len(per_group) == 1:
         return tuple(per_group[0][:max_windows])
-    merged: list[list[float]] = []  # [start, end, yellow_until]
+    merged: list[list[float]] = []  # [start, end, yellow_until, surely_until]
     current = False
     for w in sorted((w for ws in per_group for w in ws), key=lambda w: w.start):
         current = current or w.k == 0
         if merged and w.start <= merged[-1][1] + _EPS_S:
             merged[-1][1] = max(merged[-1][1], w.end)
             merged[-1][2] = max(merged[-1][2], w.yellow_until)
+            merged[-1][3] = max(merged[-1][3], w.surely_until)
         else:
-            merged.append([w.start, w.end, w.yellow_until])
+            merged.append([w.start, w.end, w.yellow_until, w.surely_until])
     k0 = 0 if current else 1
     return tuple(
-        GreenWindow(k0 + i, start, end, yellow)
-        for i, (start, end, yellow) in enumerate(merged[:max_windows])
+        GreenWindow(k0 + i, start, end, yellow, None if sure >= end else sure)
+        for i, (start, end, yellow, sure) in enumerate(merged[:max_windows])
     )
+
+
+@dataclass(frozen=True, slots=True)
+class Upstream:
+    """The windows of a lane's vehicles upstream of one of its branches (``LaneInfo.branches``).
+
+    windows: the union of the lane's and every branch's greens up to this one (a vehicle there
+    may still take any of them); branch: this branch's own greens.
+    """
+
+    distance: float  # of the branch node from the stop line, m
+    windows: tuple[GreenWindow, ...]
+    branch: tuple[GreenWindow, ...]
 
 
 @dataclass(frozen=True, slots=True)
@@ -303,16 +328,19 @@ def plan_lane(
     params: AdvisoryParams,
     lengths: ArrayLike | None = None,
     entries: Sequence[float] = (),
-    upstream: Sequence[tuple[float, Sequence[GreenWindow]]] = (),
+    upstream: Sequence[Upstream] = (),
 ) -> LanePlan:
     """Target arrival and window of each vehicle of one lane, given nearest first.
 
     entries: distances (m) from the stop line where traffic enters the lane (its upstream end
     and the junctions inside it, ``LaneInfo.entries``); a vehicle less than
     ``entry_buffer_m`` past one is never restricted.
-    upstream: (distance from the stop line, windows) in increasing distance: a vehicle farther
-    than the distance is planned on those windows (upstream of a branch, ``LaneInfo.branches``);
-    its first candidate is the window in which its predecessor arrives, or the next.
+    upstream: in increasing distance; a vehicle farther than an entry's distance (upstream of
+    a branch) is planned on the lane's own windows when its arrival there still lies in the
+    green of every branch that its arrival on the union (``Upstream.windows``) uses, i.e. when
+    holding it for the lane's own movement costs no vehicle bound for a branch its green;
+    otherwise on the union. Its first candidate window is the one in which its predecessor
+    arrives, or the next.
     """
     d = np.asarray(distances, dtype=np.float64)
     s = np.asarray(speeds, dtype=np.float64)
@@ -326,7 +354,7 @@ def plan_lane(
         else np.full(d.shape, params.discharge_headway_s)
     )
     own = np.where(s > _CRAWL_MPS, d / np.maximum(s, _CRAWL_MPS), np.inf)
-    sets = [windows, *(ws for _d, ws in upstream)]
+    sets = [tuple(windows), *(u.windows for u in upstream)]
     w_idx: list[int] = []
     stages: list[int] = []
     targets: list[float] = []
@@ -334,21 +362,24 @@ def plan_lane(
     restricted: list[bool] = []
     w = stage = 0
     prev = prev_free = prev_own = -np.inf
+
+    def first(st: int, w_prev: int) -> int:
+        """Set `st`'s first candidate: the predecessor's window, or the next."""
+        if st == stage:
+            return w_prev
+        ws = sets[st]
+        return next((i for i, x in enumerate(ws) if x.yellow_until >= prev - _EPS_S), len(ws) - 1)
+
     for j in range(d.shape[0]):
         e, hj, va = float(eta[j]), float(heads[j]), float(v_arr[j])
-        now = sum(float(d[j]) > dist for dist, _ws in upstream)
-        if now != stage:
-            stage, windows = now, sets[now]
-            w = next(
-                (i for i, win in enumerate(windows) if win.yellow_until >= prev - _EPS_S),
-                len(windows) - 1,
-            )
-        last = len(windows) - 1
-        while True:
-            a = max(e, prev + hj, windows[w].start)
-            if w == last or bool(passes_within_eq1(a, yellow_deadline(windows[w], va, params))):
-                break
-            w += 1
+        now = sum(float(d[j]) > u.distance for u in upstream)
+        pick, w_prev = 0, w
+        w, a = _place(sets[0], first(0, w_prev), max(e, prev + hj), va, params)
+        if now:
+            wu, au = _place(sets[now], first(now, w_prev), max(e, prev + hj), va, params)
+            if not all(_keeps_green(u.branch, au, a, va, params) for u in upstream[:now]):
+                pick, w, a = now, wu, au
+        stage, windows = pick, sets[pick]
         c = max(e, prev_free + hj)
         if windows[w].k == 0:
             # case I: free when it makes the green at its own speed behind the vehicles ahead
@@ -374,6 +405,33 @@ def plan_lane(
                     tuple(restricted), tuple(stages))  # fmt: skip
 
 
+def _place(
+    windows: Sequence[GreenWindow], w: int, earliest: float, va: float, params: AdvisoryParams
+) -> tuple[int, float]:
+    """The first window from `w` on whose deadline the arrival max(earliest, its start) meets
+    (eq 1; the last window when none does), and that arrival."""
+    last = len(windows) - 1
+    while True:
+        a = max(earliest, windows[w].start)
+        if w == last or bool(passes_within_eq1(a, yellow_deadline(windows[w], va, params))):
+            return w, a
+        w += 1
+
+
+def _keeps_green(
+    branch: Sequence[GreenWindow], on_union: float, on_own: float, va: float,
+    params: AdvisoryParams,
+) -> bool:  # fmt: skip
+    """Whether arriving at `on_own` instead of `on_union` surely keeps a vehicle bound for the
+    branch in the branch's green that `on_union` lies in (True when it lies in none; False
+    when the controller may still end that green early, an actuated one)."""
+    for win in branch:
+        deadline = yellow_deadline(win, va, params)
+        if win.start - _EPS_S <= on_union <= deadline + _EPS_S:
+            return win.surely_until >= win.end - _EPS_S and on_own <= deadline + _EPS_S
+    return True
+
+
 def form_platoons(
     signal_id: str,
     tick: int,
@@ -384,7 +442,7 @@ def form_platoons(
     windows: Sequence[GreenWindow],
     params: AdvisoryParams,
     entries: Sequence[float] = (),
-    upstream: Sequence[tuple[float, Sequence[GreenWindow]]] = (),
+    upstream: Sequence[Upstream] = (),
 ) -> tuple[Platoon, ...]:
     """Split one lane's vehicles (any order; sorted here nearest first) into platoons
     (``upstream``: see ``plan_lane``)."""
@@ -401,7 +459,7 @@ def form_platoons(
         entries,
         upstream,
     )
-    sets = [windows, *(ws for _d, ws in upstream)]
+    sets = [tuple(windows), *(u.windows for u in upstream)]
     groups: list[list[int]] = []
     for j in range(len(ordered)):
         new = (
