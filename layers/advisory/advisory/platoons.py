@@ -23,7 +23,8 @@ i.e. eq 1 with the target arrival in place of the free-flow minimum. The deadlin
 end, except in window 0: a vehicle arriving at speed v drives on in the yellow when it cannot
 stop at ``yellow_stop_decel`` b, i.e. up to v / (2 b) after the green's end (within the yellow).
 Later windows never plan a yellow crossing. A vehicle that meets no deadline is put in the last
-window with its a_j (it is still advised).
+window with its a_j (it is still advised). Upstream of a branch (a turn bay with its own phase)
+a vehicle may be planned on the union with the bay's greens instead (``plan_lane``).
 
 Free vehicles: c_j = max(e_j, c_{j-1} + discharge_headway_s) is the arrival without any signal
 (free flow behind its predecessors). A vehicle with a_j <= c_j + ``free_slack_s`` passes in its
