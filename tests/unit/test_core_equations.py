@@ -23,7 +23,8 @@ from advisory.leader import (
     travel_time_eq7_10,
 )
 from advisory.messages import AdvisoryParams, SolverStatus
-from advisory.platoons import available_time_eq3, available_time_eq4, passes_within_eq1
+from advisory.platoons import passes_within_eq1
+from advisory.windows import available_time_eq3, available_time_eq4
 
 # Hand-worked numbers below assume a 1 s MPC step, no green release and the paper's constant
 # speed approach (no arrival at speed; tested on its own below).

@@ -19,14 +19,8 @@ from advisory.messages import (
     SPaT,
 )
 from advisory.planner import plan_intersection
-from advisory.platoons import (
-    GreenWindow,
-    follow_headways,
-    form_platoons,
-    green_windows,
-    plan_lane,
-    union_windows,
-)
+from advisory.platoons import follow_headways, form_platoons, plan_lane
+from advisory.windows import GreenWindow, green_windows, union_windows
 
 # Hand-worked numbers below assume a 1 s MPC step, no green release, the discharge headway for
 # every vehicle, no yellow and no entry buffer (each extension has its own test).

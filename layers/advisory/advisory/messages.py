@@ -226,7 +226,8 @@ class Branch(_Strict):
 
     node: the polyline node where the branch begins; groups: the branch's signal groups. A
     vehicle upstream of the node may still change into the branch (a BSM does not tell its
-    movement), so it is planned on the union with these greens; past the node it has chosen.
+    movement), so it may be planned on the union with these greens; past the node it has
+    chosen.
     """
 
     node: Annotated[int, Strict()]

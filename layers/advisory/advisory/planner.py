@@ -1,6 +1,6 @@
 """One signal tick of the platoon assigner: BSMs + SPaT + MAP -> platoons, leader advisories, tasks.
 
-Steps (paper §3.2.1-3.2.2, see platoons.py and leader.py for the rules):
+Steps (paper §3.2.1-3.2.2, see windows.py, platoons.py and leader.py for the rules):
 1. ``imap.check_spat`` (ValueError when the SPaT does not fit the MAP);
 2. per vehicle id the newest BSM that is not more than ``FUTURE_TOLERANCE_S`` (1 s) ahead of
    the SPaT; it is rejected as ``stale`` when older than ``params.max_bsm_age_s`` (``future``
@@ -41,14 +41,8 @@ from .messages import (
     VehicleState,
     tick_of,
 )
-from .platoons import (
-    GreenWindow,
-    Platoon,
-    Upstream,
-    form_platoons,
-    green_windows,
-    union_windows,
-)
+from .platoons import Platoon, Upstream, form_platoons
+from .windows import GreenWindow, green_windows, union_windows
 
 FUTURE_TOLERANCE_S = 1.0
 REASON_STALE = "stale"
@@ -164,19 +158,20 @@ def plan_intersection(
     tasks: list[PlatoonTask] = []
     windows_of: dict[tuple[str, ...], tuple[GreenWindow, ...]] = {}
     planned: list[tuple[Platoon, ...]] = []
+
+    def windows_for(key: tuple[str, ...]) -> tuple[GreenWindow, ...]:
+        """The union of the groups' greens, once per set of groups."""
+        if key not in windows_of:
+            windows_of[key] = union_windows(
+                [green_windows(spat, g, params.max_green_windows) for g in key],
+                params.max_green_windows,
+            )
+        return windows_of[key]
+
     for lane in pm.lanes:
         vehicles = by_lane.get(lane.lane_id)
         if not vehicles:
             continue
-
-        def windows_for(key: tuple[str, ...]) -> tuple[GreenWindow, ...]:
-            if key not in windows_of:
-                windows_of[key] = union_windows(
-                    [green_windows(spat, g, params.max_green_windows) for g in key],
-                    params.max_green_windows,
-                )
-            return windows_of[key]
-
         key = (lane.signal_group, *lane.movement_groups)
         upstream: list[Upstream] = []
         for distance, groups in sorted(lane.branches):
