@@ -405,3 +405,53 @@ def test_actuated_signals_send_the_range_their_greens_can_end_in(tmp_path: Path)
             checked += 1
             widened += hi - lo > 5.0
     assert checked > 1000 and widened > 100
+
+
+TIME_OF_DAY = """<additional>
+  <tlLogic id="J1" type="static" programID="side" offset="0">
+    <phase duration="30" state="rrrGGGgrrrGGGg"/><phase duration="4" state="rrryyyyrrryyyy"/>
+    <phase duration="2" state="rrrrrrrrrrrrrr"/><phase duration="48" state="GGgrrrrGGgrrrr"/>
+    <phase duration="4" state="yyyrrrryyyrrrr"/><phase duration="2" state="rrrrrrrrrrrrrr"/>
+  </tlLogic>
+  <WAUT startProg="0" refTime="0" id="tod">
+    <wautSwitch time="200" to="side"/><wautSwitch time="300" to="off"/>
+  </WAUT>
+  <wautJunction wautID="tod" junctionID="J1"/>
+</additional>
+"""
+
+
+def test_a_program_switch_changes_the_spat_and_a_dark_signal_sends_none(tmp_path: Path) -> None:
+    """A time-of-day plan (WAUT) switches J1 to another split at 200 s and off at 300 s: the
+    SPaTs describe the program that runs, and the signal falls silent once it is off."""
+    routes = tmp_path / "long.rou.xml"
+    routes.write_text(ROUTES.replace('number="3"', 'number="100"'))
+    tod = tmp_path / "tod.add.xml"
+    tod.write_text(TIME_OF_DAY)
+    scenario = Scenario(name="tod", net=ensure_corridor_net(), routes=(routes,),
+                        additionals=(tod,), end_s=400.0)  # fmt: skip
+    fake = FakeSession()
+    fake.silent_after = -1
+    run(
+        RunConfig(scenario=scenario, controller="cloud", seed=1, out=tmp_path / "out",
+                  cv_types=frozenset({"cv"}), progress=False, end_s=400.0),
+        factory_of(fake),  # type: ignore[arg-type]
+    )  # fmt: skip
+    j1 = [s for s in fake.spats if s.signal_id == "J1"]
+    greens = {tuple(p.green_s for p in s.plan) for s in j1}
+    assert greens == {(50.0, 28.0), (30.0, 48.0)}
+    assert max(s.signal_clock for s in j1 if s.plan[0].green_s == 50.0) < 201.0
+    assert min(s.signal_clock for s in j1 if s.plan[0].green_s == 30.0) > 200.0
+    assert 299.0 < max(s.signal_clock for s in j1) < 301.0  # off: no SPaT, no advice
+    assert max(s.signal_clock for s in fake.spats if s.signal_id == "J2") > 390.0
+    # after the switch each predicted end of the main street's green is the one that happens
+    side = [s for s in j1 if s.plan[0].green_s == 30.0]
+    states = [(s.signal_clock, s.movements["3"].state) for s in side]
+    checked = 0
+    for i, s in enumerate(side[:-1]):
+        mv = s.movements["3"]
+        switch = next((t for t, st in states[i + 1 :] if st is not mv.state), None)
+        if switch is not None:
+            assert abs(s.signal_clock + mv.likely_end - s.timestamp - switch) <= 1.0
+            checked += 1
+    assert checked > 50

@@ -116,6 +116,8 @@ class CloudAdvisor:
     ) -> None:
         self.session = session
         self.programs = dict(programs)
+        # the program each signal runs (a switched-to program may have no green: no SPaT)
+        self.running = {sid: p.program_id for sid, p in programs.items()}
         self._clock = clock  # the devices' wall clock (epoch s)
         self.pacing = pacing
         self.budget_s = budget_s
@@ -151,6 +153,18 @@ class CloudAdvisor:
         self.departed: list[str] = []
         self.cloud_errors: Counter[str] = Counter()  # failed cloud calls, by call
         session.load_intersections(maps, {sid: p.plan for sid, p in self.programs.items()})
+
+    def switch_program(
+        self, signal_id: str, program_id: str, program: SignalProgram | None
+    ) -> None:
+        """The signal now runs `program_id` (a time-of-day plan, an operator's switch); its
+        SPaTs describe `program` from the next tick on, and a program without a green (off,
+        all red, flashing) sends none, so its vehicles' advisories lapse."""
+        self.running[signal_id] = program_id
+        if program is None:
+            self.programs.pop(signal_id, None)
+        else:
+            self.programs[signal_id] = program
 
     def _cloud(self, call: str, fn: Callable[[], T]) -> T | None:
         """``fn()``, or None (counted under ``call``) when the cloud failed it."""

@@ -153,20 +153,24 @@ def _unit(seed: int, vehicle_id: str, what: str) -> float:
     return random.Random(f"{seed}:{vehicle_id}:{what}").random()
 
 
+def _program(ts: Any, tls: str) -> SignalProgram | None:
+    """The program `tls` runs now (None: it never shows a green, so it has no SPaT)."""
+    current = ts.trafficlight.getProgram(tls)
+    for logic in ts.trafficlight.getAllProgramLogics(tls):
+        if logic.programID == current:
+            phases = [
+                ProgramPhase(p.state, float(p.duration), float(p.minDur), float(p.maxDur))
+                for p in logic.phases
+            ]
+            if green_links(phases):
+                actuated = logic.type != tc.TRAFFICLIGHT_TYPE_STATIC
+                return program_from_logic(tls, phases, actuated, current)
+    return None
+
+
 def _programs(ts: Any) -> dict[str, SignalProgram]:
-    out: dict[str, SignalProgram] = {}
-    for tls in ts.trafficlight.getIDList():
-        current = ts.trafficlight.getProgram(tls)
-        for logic in ts.trafficlight.getAllProgramLogics(tls):
-            if logic.programID == current:
-                phases = [
-                    ProgramPhase(p.state, float(p.duration), float(p.minDur), float(p.maxDur))
-                    for p in logic.phases
-                ]
-                if green_links(phases):
-                    actuated = logic.type != tc.TRAFFICLIGHT_TYPE_STATIC
-                    out[tls] = program_from_logic(tls, phases, actuated)
-    return out
+    out = {tls: _program(ts, tls) for tls in ts.trafficlight.getIDList()}
+    return {tls: p for tls, p in out.items() if p is not None}
 
 
 @contextlib.contextmanager
@@ -284,8 +288,10 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
             )
             for sid in advisor.programs:
                 ts.trafficlight.subscribe(
-                    sid, [tc.TL_CURRENT_PHASE, tc.TL_NEXT_SWITCH, tc.TL_SPENT_DURATION]
-                )
+                    sid,
+                    [tc.TL_CURRENT_PHASE, tc.TL_NEXT_SWITCH, tc.TL_SPENT_DURATION,
+                     tc.TL_CURRENT_PROGRAM],
+                )  # fmt: skip
 
         horizon = RunHorizon(ts.simulation.getTime(), end_s, expected)
         progress = stack.enter_context(
@@ -345,6 +351,11 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                     present = [v for v in leaders if v in connected]
                     if present:
                         tl = ts.trafficlight.getAllSubscriptionResults()
+                        for sid, r in tl.items():
+                            # a time-of-day plan (WAUT) or an operator switched the program:
+                            # the SPaT describes the one that runs
+                            if (pid := str(r[tc.TL_CURRENT_PROGRAM])) != advisor.running[sid]:
+                                advisor.switch_program(sid, pid, _program(ts, sid))
                         rows, sig = advisor.tick(
                             sim_t,
                             {v: res[v] for v in present},

@@ -61,6 +61,7 @@ class SignalProgram:
     phases: tuple[ProgramPhase, ...]
     plan: tuple[PlanPhase, ...]
     groups: Mapping[str, int]  # signal group -> link index
+    program_id: str = ""  # SUMO's programID: a time-of-day plan switch changes it
 
     @property
     def cycle_s(self) -> float:
@@ -174,7 +175,7 @@ class _Interval:
 
 
 def program_from_logic(
-    signal_id: str, phases: Sequence[ProgramPhase], actuated: bool = False
+    signal_id: str, phases: Sequence[ProgramPhase], actuated: bool = False, program_id: str = ""
 ) -> SignalProgram:
     """SignalProgram reporting every link index that is green in some phase.
 
@@ -190,4 +191,5 @@ def program_from_logic(
         phases=tuple(phases),
         plan=plan_from_phases(phases),
         groups={str(i): i for i in sorted(green_links([p for p in phases if p.duration > 0]))},
+        program_id=program_id,
     )
