@@ -12,7 +12,8 @@ study: every figure the study reports goes through a real transport.
 
 A built-in scenario name (corridor, arterial, grid, actuated) = that scenario at low, medium and
 high demand (CV type ``cv``); any other entry is a .sumocfg (group ``custom``; every vType is a
-CV unless --cv-types says otherwise). Printed per scenario, group and controller: per-CV means of
+CV, bicycles, trams and other vehicles without an on-board unit excepted,
+unless --cv-types says otherwise). Printed per scenario, group and controller: per-CV means of
 stopped delay, travel time, time loss, TIT and fuel, and their reductions vs ``none`` on the
 same seeds (positive = better); then the mean reduction over every scenario group.
 """

@@ -76,7 +76,7 @@ def _common(p: argparse.ArgumentParser) -> None:
         type=_csv,
         default=None,
         help="vTypes or vTypeDistributions that are CVs (default: 'cv' on the built-in "
-        "scenarios, every vehicle on --sumocfg)",
+        "scenarios, every motor vehicle on --sumocfg: no bicycles, trams, ...)",
     )
     p.add_argument("--pacing", choices=("lockstep", "realtime"), default="lockstep")
     p.add_argument("--penetration", type=float, default=1.0, help="share of CVs connected")

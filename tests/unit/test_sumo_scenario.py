@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+import csv
 import json
 import os
 import stat
 import xml.etree.ElementTree as ET
 from collections.abc import Iterator
+from dataclasses import replace
 from pathlib import Path
 
 import libsumo
@@ -247,6 +249,37 @@ def test_begin_end_window(readonly_scenario: Path, tmp_path: Path) -> None:
     )  # fmt: skip
     assert res.sim_s <= 120.0 and res.cvs == 1  # bg0 departs before the window
     assert res.meta["sumo_cmd"][res.meta["sumo_cmd"].index("--begin") + 1] == "10.0"
+
+
+MIXED = """<routes>
+  <vType id="car" length="5"/>
+  <vType id="bike" vClass="bicycle" length="1.6" maxSpeed="5.5"/>
+  <flow id="c" type="car" begin="0" number="4" period="3" departSpeed="max">
+    <route edges="W_J1 J1_J2"/></flow>
+  <flow id="b" type="bike" begin="1" number="3" period="3"><route edges="W_J1 J1_J2"/></flow>
+  <vehicle id="d" depart="5"><route edges="N1_J1 J1_S1"/></vehicle>
+  <vehicle id="db" type="DEFAULT_BIKETYPE" depart="6"><route edges="S1_J1 J1_N1"/></vehicle>
+</routes>
+"""
+
+
+@pytest.mark.parametrize("controller", ["none", "sumo-glosa"])
+def test_without_cv_types_every_motor_vehicle_is_a_cv(tmp_path: Path, controller: str) -> None:
+    """Bicycles send no BSM (J2735 gives cyclists the PSM): by default they are background
+    traffic, neither advised nor measured; cars of any type, SUMO's default one too, are CVs."""
+    routes = tmp_path / "mixed.rou.xml"
+    routes.write_text(MIXED)
+    sc = Scenario(name="mixed", net=ensure_corridor_net(), routes=(routes,), end_s=300.0)
+    assert sc.demand().bsm_types() == {"car", "DEFAULT_VEHTYPE"}
+    assert sc.demand().vclass("DEFAULT_BIKETYPE") == "bicycle"
+    res = run(RunConfig(scenario=sc, controller=controller, seed=1, out=tmp_path / "o",
+                        progress=False))  # fmt: skip
+    with (tmp_path / "o" / "cv.csv").open() as fh:
+        measured = {row["vehicle_id"] for row in csv.DictReader(fh)}
+    assert measured == {"c.0", "c.1", "c.2", "c.3", "d"} and res.cvs == 5
+    cars = Scenario(name="cars", net=sc.net, routes=(routes,), additionals=())
+    only_cars = cars.demand()
+    assert replace(only_cars, departures=only_cars.departures[:1]).bsm_types() is None
 
 
 def test_cli_cv_types_accepts_distributions(readonly_scenario: Path, tmp_path: Path) -> None:

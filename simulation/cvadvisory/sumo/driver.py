@@ -203,16 +203,18 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
     out.mkdir(parents=True, exist_ok=True)
     sc = cfg.scenario
     demand = sc.demand()
-    cv_types = demand.expand(cfg.cv_types) if cfg.cv_types is not None else None
+    # default: every vehicle with an on-board unit (no bicycles, trams, ...)
+    cv_types = demand.expand(cfg.cv_types) if cfg.cv_types is not None else demand.bsm_types()
     net = sumolib.net.readNet(str(sc.net), withInternal=True)
     extra: list[str] = []
     maps_all = maps_from_net(net, advisory_range_m=cfg.map_range_m)
     vtype_params: dict[str, dict[str, str]] = {}
     if cfg.controller == "sumo-glosa":
-        if cv_types is None:
+        builtin = sorted((cv_types & SUMO_DEFAULT_TYPES) - set(demand.vtypes)) if cv_types else []
+        if cv_types is None or (builtin and cfg.cv_types is None):
+            # every vehicle gets a device (the CVs are among them); only the CVs are measured
             extra += ["--device.glosa.probability", "1"]
         else:
-            builtin = sorted((cv_types & SUMO_DEFAULT_TYPES) - set(demand.vtypes))
             if builtin:
                 raise ValueError(
                     f"sumo-glosa equips CV types through their definitions; {builtin} are SUMO's "

@@ -15,7 +15,7 @@ import subprocess
 import tempfile
 import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import sumolib
@@ -201,6 +201,15 @@ SUMO_DEFAULT_TYPES = frozenset(
     }
 )
 _VEHICLE_TAGS = ("vehicle", "trip", "flow")
+# vClasses that carry no on-board unit sending BSMs (SAE J2735 has the PSM for pedestrians and
+# cyclists; rail and water traffic are not road vehicles): never CVs unless --cv-types says so.
+NO_BSM_CLASSES = frozenset(
+    {"pedestrian", "bicycle", "scooter", "wheelchair", "tram", "rail_urban", "rail",
+     "rail_electric", "rail_fast", "subway", "cable_car", "ship", "container", "aircraft", "drone"}
+)  # fmt: skip
+_DEFAULT_CLASSES = {"DEFAULT_PEDTYPE": "pedestrian", "DEFAULT_BIKETYPE": "bicycle",
+                    "DEFAULT_TAXITYPE": "taxi", "DEFAULT_RAILTYPE": "rail",
+                    "DEFAULT_CONTAINERTYPE": "container"}  # fmt: skip
 
 
 @dataclass(frozen=True)
@@ -219,6 +228,17 @@ class Demand:
     vtypes: Mapping[str, Path]  # vType id -> file defining it
     distributions: Mapping[str, tuple[str, ...]]  # vTypeDistribution id -> member vType ids
     departures: tuple[Departure, ...]
+    vclasses: Mapping[str, str] = field(default_factory=dict)  # vType id -> its vClass
+
+    def vclass(self, vtype: str) -> str:
+        return self.vclasses.get(vtype) or _DEFAULT_CLASSES.get(vtype, "passenger")
+
+    def bsm_types(self) -> frozenset[str] | None:
+        """The vTypes whose vehicles send BSMs (CVs by default: every motor vehicle); None
+        when that is every type of the demand."""
+        used = {m for d in self.departures for m in self.distributions.get(d.vtype, (d.vtype,))}
+        motor = {t for t in {*self.vtypes, *used} if self.vclass(t) not in NO_BSM_CLASSES}
+        return None if used <= motor else frozenset(motor)
 
     def expand(self, names: Iterable[str]) -> frozenset[str]:
         """vType ids meant by vType and vTypeDistribution ids (a distribution = its members)."""
@@ -274,12 +294,14 @@ def scan_demand(files: Iterable[Path]) -> Demand:
     if key in _DEMAND_CACHE:
         return _DEMAND_CACHE[key]
     vtypes: dict[str, Path] = {}
+    vclasses: dict[str, str] = {}
     dists: dict[str, tuple[str, ...]] = {}
     deps: list[Departure] = []
     for path in paths:
         root = ET.parse(path).getroot()
         for el in root.iter("vType"):
             vtypes[el.get("id", "")] = path
+            vclasses[el.get("id", "")] = el.get("vClass", "passenger")
         for el in root.iter("vTypeDistribution"):
             members = [v.get("id", "") for v in el.iter("vType")]
             members += el.get("vTypes", "").split()
@@ -295,7 +317,7 @@ def scan_demand(files: Iterable[Path]) -> Demand:
             else:
                 count, depart = 1, _number(el.get("depart"))
             deps.append(Departure(vtype, depart, count))
-    demand = Demand(vtypes, dists, tuple(deps))
+    demand = Demand(vtypes, dists, tuple(deps), vclasses)
     _DEMAND_CACHE[key] = demand
     return demand
 
