@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 import math
 import subprocess
+import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
@@ -23,7 +24,12 @@ from cvadvisory.sumo.maps import (
     maps_from_net,
 )
 from cvadvisory.sumo.mapview import running_programs, scenario_maps, summary
-from cvadvisory.sumo.scenario import Scenario, builtin_sumocfg, ensure_corridor_net
+from cvadvisory.sumo.scenario import (
+    SCENARIOS_DIR,
+    Scenario,
+    builtin_sumocfg,
+    ensure_corridor_net,
+)
 
 PASUBIO = Path(__file__).resolve().parents[2] / ".." / "shared" / "scenarios" / "bologna-pasubio"
 
@@ -403,3 +409,31 @@ def test_a_lane_feeding_a_bay_carries_the_bays_movements_upstream(tmp_path: Path
                           {"J": protected_left})  # fmt: skip
     lanes = {ln.lane_id: ln for ap in maps[0].approaches for ln in ap.lanes}
     assert lanes["B_J_0"].movement_groups == ("0",) and lanes["B_J_0"].branches == ()
+
+
+def test_nema_signals_are_not_advised(tmp_path: Path) -> None:
+    """SUMO's NEMA controller runs ring-and-barrier phases that TraCI's program shows only one by
+    one, with no next switch: such a signal gets no SPaT (wrong timing would be wrong advice),
+    and the map summary says so; the others are advised as before."""
+    from cvadvisory.sumo.mapview import write_map_outputs
+
+    d = SCENARIOS_DIR / "corridor"
+    net = tmp_path / "nema.net.xml"
+    subprocess.run(
+        [sumolib.checkBinary("netconvert"), "-n", str(d / "corridor.nod.xml"), "-e",
+         str(d / "corridor.edg.xml"), "--tls.default-type", "NEMA", "--no-turnarounds", "true",
+         "--no-warnings", "true", "-o", str(net)],
+        check=True,
+    )  # fmt: skip
+    tll = tmp_path / "j1.add.xml"  # J1 back on the corridor's fixed-time program
+    root = ET.parse(d / "corridor.tll.xml").getroot()
+    for logic in [e for e in root if e.get("id") != "J1"]:
+        root.remove(logic)
+    for logic in root:
+        logic.set("programID", "fixed")  # loaded last, so the one J1 runs
+    tll.write_text(ET.tostring(root, encoding="unicode"))
+    sc = Scenario(name="nema", net=net, routes=(), additionals=(tll,))
+    text, _ = write_map_outputs(sc, tmp_path / "map")
+    assert text.startswith("1 signals")
+    assert "signal J2: NEMA controller" in text and "signal J3: NEMA controller" in text
+    assert sorted(running_programs(sc, tmp_path / "run")) == ["J1"]

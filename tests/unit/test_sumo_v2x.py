@@ -16,9 +16,9 @@ from advisory.messages import (
     SignalState,
     SPaT,
 )
-from cvadvisory.sumo.driver import _programs
 from cvadvisory.sumo.intersections import ProgramPhase, link_class, plan_from_phases
 from cvadvisory.sumo.maps import maps_from_net
+from cvadvisory.sumo.programs import read_programs
 from cvadvisory.sumo.scenario import (
     Scenario,
     builtin_sumocfg,
@@ -42,7 +42,7 @@ def sim() -> object:
 
 
 def test_spat_end_times_match_the_program(sim: object) -> None:
-    programs = _programs(libsumo)
+    programs = read_programs(libsumo)
     assert sorted(programs) == ["J1", "J2", "J3"]
     maps = {m.signal_id: m for m in maps_from_net(ensure_corridor_net())}
     checks = 0
@@ -221,7 +221,7 @@ def test_plan_of_separated_greens() -> None:
 
 def _observe_events(sids: list[str], seconds: float) -> None:
     """Predicted states and events of every group equal what SUMO then shows, to the step."""
-    programs = _programs(libsumo)
+    programs = read_programs(libsumo)
     now = libsumo.simulation.getTime()
     predicted: dict[tuple[str, int], tuple[float, list[tuple[SignalState, float]]]] = {}
     for sid in sids:
@@ -282,7 +282,7 @@ def test_upcoming_events_match_sumo_in_bologna() -> None:
          str(PASUBIO / "pasubio_tls.add.xml"), "--step-length", str(STEP), "--no-step-log", "true"]
     )  # fmt: skip
     try:
-        sids = sorted(_programs(libsumo))
+        sids = sorted(read_programs(libsumo))
         assert len(sids) == 8
         for _ in range(int(37 / STEP)):
             libsumo.simulationStep()

@@ -16,6 +16,7 @@ import csv
 import json
 import math
 import random
+import sys
 import time
 from collections.abc import Callable, Iterator, Sequence
 from contextlib import AbstractContextManager, ExitStack
@@ -32,14 +33,13 @@ from advisory.messages import IntersectionMap
 from ..cloud.api import CloudSession
 from .controllers import CloudAdvisor, glosa_options
 from .demand import measured_per_lane, nominal_per_lane
-from .intersections import ProgramPhase, green_links
 from .maps import DEFAULT_RANGE_M, maps_for_programs, maps_from_net
 from .measures import CV_FIELDS, MeasureCollector, cv_records, read_tripinfo
+from .programs import read_program, read_programs, untimed_signals
 from .progress import RunHorizon, SimProgress
 from .runfiles import prepare_run_files
 from .scenario import SUMO_DEFAULT_TYPES, Scenario
 from .signal_ids import scenario_signal_ids
-from .v2x import SignalProgram, program_from_logic
 
 Controller = Literal["none", "none-obey", "sumo-glosa", "cloud"]
 CONTROLLERS: tuple[Controller, ...] = ("none", "none-obey", "sumo-glosa", "cloud")
@@ -153,26 +153,6 @@ def _unit(seed: int, vehicle_id: str, what: str) -> float:
     return random.Random(f"{seed}:{vehicle_id}:{what}").random()
 
 
-def _program(ts: Any, tls: str) -> SignalProgram | None:
-    """The program `tls` runs now (None: it never shows a green, so it has no SPaT)."""
-    current = ts.trafficlight.getProgram(tls)
-    for logic in ts.trafficlight.getAllProgramLogics(tls):
-        if logic.programID == current:
-            phases = [
-                ProgramPhase(p.state, float(p.duration), float(p.minDur), float(p.maxDur))
-                for p in logic.phases
-            ]
-            if green_links(phases):
-                actuated = logic.type != tc.TRAFFICLIGHT_TYPE_STATIC
-                return program_from_logic(tls, phases, actuated, current)
-    return None
-
-
-def _programs(ts: Any) -> dict[str, SignalProgram]:
-    out = {tls: _program(ts, tls) for tls in ts.trafficlight.getIDList()}
-    return {tls: p for tls, p in out.items() if p is not None}
-
-
 @contextlib.contextmanager
 def _sumo(cmd: list[str], gui: bool) -> Iterator[Any]:
     if gui:
@@ -264,7 +244,14 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
             # missing one is a one-line error here, signals.MissingSignalsError).
             session = stack.enter_context(session_factory(scenario_signal_ids(sc)))
         ts = stack.enter_context(_sumo(cmd, cfg.gui))
-        programs = _programs(ts)
+        programs = read_programs(ts)
+        untimed = untimed_signals(ts)
+        if untimed:
+            print(
+                f"cvadvisory: {len(untimed)} signals run controllers whose timing SUMO does not "
+                f"give (no SPaT, not advised): {untimed}",
+                file=sys.stderr,
+            )
         maps: list[IntersectionMap] = maps_for_programs(net, programs, cfg.map_range_m)[0]
         if session is not None:
             served = set(session.names.signal_streams)
@@ -273,6 +260,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                 raise RuntimeError(
                     f"no traffic light of the net ({sorted(programs)}) has a stream in the "
                     f"stack ({sorted(served)})"
+                    + (f"; untimed, so never advised: {untimed}" if untimed else "")
                 )
             speed_up = SpeedUp(ts.vehicle) if cfg.speed_up else None
             advisor = CloudAdvisor(
@@ -357,7 +345,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                             # a time-of-day plan (WAUT) or an operator switched the program:
                             # the SPaT describes the one that runs
                             if (pid := str(r[tc.TL_CURRENT_PROGRAM])) != advisor.running[sid]:
-                                advisor.switch_program(sid, pid, _program(ts, sid))
+                                advisor.switch_program(sid, pid, read_program(ts, sid))
                         rows, sig = advisor.tick(
                             sim_t,
                             {v: res[v] for v in present},
@@ -429,6 +417,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
         "penetration": cfg.penetration,
         "compliance": cfg.compliance,
         "cv_types": sorted(cv_types) if cv_types is not None else None,
+        "untimed_signals": untimed,
         "demand_veh_h_lane": None if per_lane is None else round(per_lane, 1),
         "step_length_s": cfg.step_length_s,
         "period_s": cfg.period_s,

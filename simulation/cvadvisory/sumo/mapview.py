@@ -23,11 +23,14 @@ from .scenario import Scenario
 from .v2x import SignalProgram
 
 
-def running_programs(scenario: Scenario, workdir: Path) -> dict[str, SignalProgram]:
-    """The program each traffic light runs at the scenario's begin (libsumo)."""
+def running_signals(
+    scenario: Scenario, workdir: Path
+) -> tuple[dict[str, SignalProgram], dict[str, str]]:
+    """The program each traffic light runs at the scenario's begin (libsumo), and the signals
+    whose controller type gives no SPaT timing (programs.untimed_signals)."""
     import libsumo
 
-    from .driver import _programs
+    from .programs import read_programs, untimed_signals
 
     files = prepare_run_files(scenario, workdir)
     libsumo.start(
@@ -35,15 +38,24 @@ def running_programs(scenario: Scenario, workdir: Path) -> dict[str, SignalProgr
          "--no-warnings", "true", "--duration-log.disable", "true"]
     )  # fmt: skip
     try:
-        return _programs(libsumo)
+        return read_programs(libsumo), untimed_signals(libsumo)
     finally:
         libsumo.close()
+
+
+def running_programs(scenario: Scenario, workdir: Path) -> dict[str, SignalProgram]:
+    return running_signals(scenario, workdir)[0]
 
 
 def scenario_maps(
     scenario: Scenario, workdir: Path, range_m: float = DEFAULT_RANGE_M
 ) -> tuple[sumolib.net.Net, list[IntersectionMap], list[PathInfo]]:
-    programs = running_programs(scenario, workdir)
+    return _maps(scenario, running_programs(scenario, workdir), range_m)
+
+
+def _maps(
+    scenario: Scenario, programs: dict[str, SignalProgram], range_m: float
+) -> tuple[sumolib.net.Net, list[IntersectionMap], list[PathInfo]]:
     net = sumolib.net.readNet(str(scenario.net), withInternal=True)
     maps, infos = maps_for_programs(net, programs, range_m)
     return net, maps, infos
@@ -128,8 +140,11 @@ def write_map_outputs(
     scenario: Scenario, out: Path, range_m: float = DEFAULT_RANGE_M
 ) -> tuple[str, list[Path]]:
     """Summary text and the files written: map.png, maps.json (the MAPs), paths.csv."""
-    net, maps, infos = scenario_maps(scenario, out / "sumo", range_m)
+    programs, untimed = running_signals(scenario, out / "sumo")
+    net, maps, infos = _maps(scenario, programs, range_m)
     text = summary(maps, infos, range_m)
+    for sid, kind in sorted(untimed.items()):
+        text += f"\nsignal {sid}: {kind} controller, whose timing SUMO does not give: not advised"
     png = plot(net, maps, out / "map.png", f"{scenario.name}: MAP approaches ({range_m:.0f} m)")
     maps_json = out / "maps.json"
     maps_json.write_text(json.dumps([m.model_dump(mode="json") for m in maps], indent=1))
