@@ -150,7 +150,8 @@ def _without_merges(imap: IntersectionMap) -> IntersectionMap:
 
 
 Job = tuple[Any, ...]  # scenario, group, sumocfg, seed, controller, out, params, cv types,
-# begin, end, speed-up, depart-before, apply, merge-free, withheld lanes, vehroute output
+# begin, end, speed-up, depart-before, apply, merge-free, withheld lanes, vehroute output,
+# no merge nodes, penetration
 
 
 def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
@@ -162,6 +163,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     withhold = job[14] if len(job) > 14 else ()
     vehroutes = job[15] if len(job) > 15 else False
     no_merge_nodes = job[16] if len(job) > 16 else False
+    penetration = job[17] if len(job) > 17 else 1.0
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
@@ -185,6 +187,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
         speed_up=up,
         apply=apply,
         merge_free=merge_free,
+        penetration=penetration,
         sumo_args=(
             ("--vehroute-output", str(Path(out) / "vehroutes.xml"), "--vehroute-output.exit-times")
             if vehroutes
@@ -248,6 +251,11 @@ def main(argv: list[str]) -> int:
         action="store_true",
         help="ablation: drop the MAPs' merge nodes (only the lanes' upstream ends are entries)",
     )
+    ap.add_argument(
+        "--penetration", type=float, default=1.0,
+        help="share of the CV types that is connected (the rest drive unadvised, unseen by the "
+        "cloud, and are measured too); the none baseline does not depend on it",
+    )  # fmt: skip
     ap.add_argument("--json", type=Path, default=None, help="append the results to this file")
     ap.add_argument("--label", default="")
     ap.add_argument(
@@ -276,7 +284,8 @@ def main(argv: list[str]) -> int:
                                  args.depart_before, args.apply,
                                  not args.apply_while_merging,
                                  tuple(w for w in args.withhold.split(",") if w),
-                                 args.vehroutes, args.no_merge_nodes))  # fmt: skip
+                                 args.vehroutes, args.no_merge_nodes,
+                                 args.penetration))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():
