@@ -4,14 +4,7 @@
 # lgridi (the same, one phase per approach: saturated), pgrid (the same grid without bays),
 # spider (radial city, actuated) and pike (a 50 mph arterial, delay-based signals).
 # Run from the repo root with the project's venv: bash docs/results/issue13-round6/build_nets.sh DIR
-set -euo pipefail
-ROOT=$(pwd)
-DIR=${1:-.}
-mkdir -p "$DIR" && cd "$DIR"
-export PATH="$ROOT/.venv/bin:$PATH"
-SUMO_HOME=$("$ROOT/.venv/bin/python" -c "import sumo; print(sumo.SUMO_HOME)")
-RT="$ROOT/.venv/bin/python $SUMO_HOME/tools/randomTrips.py"
-TRIPS=(--validate --trip-attributes 'departLane="best" departSpeed="max"')
+source "$(dirname "$0")/../net-tools.sh" "${1:-.}"
 GRID=(--grid --grid.x-number 5 --grid.y-number 3 --grid.x-length 260 --grid.y-length 200
       --grid.attach-length 250 -L 2 --default.speed 13.89 --tls.guess true --no-turnarounds true)
 

@@ -246,7 +246,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
         ts = stack.enter_context(_sumo(cmd, cfg.gui))
         programs = read_programs(ts)
         untimed = untimed_signals(ts)
-        if untimed:
+        if untimed and cfg.controller == "cloud":
             print(
                 f"cvadvisory: {len(untimed)} signals run controllers whose timing SUMO does not "
                 f"give (no SPaT, not advised): {untimed}",
