@@ -35,7 +35,7 @@ from .controllers import CloudAdvisor, glosa_options
 from .demand import measured_per_lane, nominal_per_lane
 from .maps import DEFAULT_RANGE_M, maps_for_programs, maps_from_net
 from .measures import CV_FIELDS, MeasureCollector, cv_records, read_tripinfo
-from .programs import read_program, read_programs, untimed_signals
+from .programs import read_program, read_signals
 from .progress import RunHorizon, SimProgress
 from .runfiles import prepare_run_files
 from .scenario import SUMO_DEFAULT_TYPES, Scenario
@@ -244,8 +244,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
             # missing one is a one-line error here, signals.MissingSignalsError).
             session = stack.enter_context(session_factory(scenario_signal_ids(sc)))
         ts = stack.enter_context(_sumo(cmd, cfg.gui))
-        programs = read_programs(ts)
-        untimed = untimed_signals(ts)
+        programs, untimed = read_signals(ts)
         if untimed and cfg.controller == "cloud":
             print(
                 f"cvadvisory: {len(untimed)} signals run controllers whose timing SUMO does not "

@@ -27,10 +27,10 @@ def running_signals(
     scenario: Scenario, workdir: Path
 ) -> tuple[dict[str, SignalProgram], dict[str, str]]:
     """The program each traffic light runs at the scenario's begin (libsumo), and the signals
-    whose controller type gives no SPaT timing (programs.untimed_signals)."""
+    whose controller type gives no SPaT timing (programs.read_signals)."""
     import libsumo
 
-    from .programs import read_programs, untimed_signals
+    from .programs import read_signals
 
     files = prepare_run_files(scenario, workdir)
     libsumo.start(
@@ -38,7 +38,7 @@ def running_signals(
          "--no-warnings", "true", "--duration-log.disable", "true"]
     )  # fmt: skip
     try:
-        return read_programs(libsumo), untimed_signals(libsumo)
+        return read_signals(libsumo)
     finally:
         libsumo.close()
 

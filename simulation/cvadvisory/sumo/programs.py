@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterable
 from typing import Any
 
 import traci.constants as tc
@@ -12,7 +13,7 @@ from .v2x import SignalProgram, program_from_logic
 # Controllers whose next switches TraCI reports as the program's phases run: a SPaT can be built
 # from them. SUMO's NEMA controller runs ring-and-barrier phases its program lists only one by
 # one (getNextSwitch is the current step), a rail crossing switches when a train comes: their
-# signals send no SPaT and are not advised (`untimed_signals`), rather than wrongly advised.
+# signals send no SPaT and are not advised (`read_signals`), rather than wrongly advised.
 _TIMED_TYPES = frozenset(
     {tc.TRAFFICLIGHT_TYPE_STATIC, tc.TRAFFICLIGHT_TYPE_ACTUATED, tc.TRAFFICLIGHT_TYPE_DELAYBASED}
 )
@@ -33,27 +34,31 @@ def _running_logic(ts: Any, tls: str) -> tuple[Any, list[ProgramPhase]] | None:
     return None
 
 
+def read_signals(
+    ts: Any, ids: Iterable[str] | None = None
+) -> tuple[dict[str, SignalProgram], dict[str, str]]:
+    """The programs of the signals (`ids`; None: all) that have a SPaT, and the signals with
+    greens whose controller type gives no SPaT timing -> that type's name."""
+    programs: dict[str, SignalProgram] = {}
+    untimed: dict[str, str] = {}
+    for tls in ts.trafficlight.getIDList() if ids is None else ids:
+        running = _running_logic(ts, tls)
+        if running is None:
+            continue
+        logic, phases = running
+        if logic.type in _TIMED_TYPES:
+            actuated = logic.type != tc.TRAFFICLIGHT_TYPE_STATIC
+            programs[tls] = program_from_logic(tls, phases, actuated, logic.programID)
+        else:
+            untimed[tls] = _TYPE_NAMES.get(int(logic.type), str(logic.type))
+    return programs, untimed
+
+
 def read_program(ts: Any, tls: str) -> SignalProgram | None:
     """The program `tls` runs now (None: it never shows a green, or its controller type gives
-    no timing, so it has no SPaT)."""
-    running = _running_logic(ts, tls)
-    if running is None or running[0].type not in _TIMED_TYPES:
-        return None
-    logic, phases = running
-    actuated = logic.type != tc.TRAFFICLIGHT_TYPE_STATIC
-    return program_from_logic(tls, phases, actuated, logic.programID)
+    no timing, so it has no SPaT): after a program switch."""
+    return read_signals(ts, [tls])[0].get(tls)
 
 
 def read_programs(ts: Any) -> dict[str, SignalProgram]:
-    out = {tls: read_program(ts, tls) for tls in ts.trafficlight.getIDList()}
-    return {tls: p for tls, p in out.items() if p is not None}
-
-
-def untimed_signals(ts: Any) -> dict[str, str]:
-    """Signals with greens whose controller type gives no SPaT timing -> that type's name."""
-    out: dict[str, str] = {}
-    for tls in ts.trafficlight.getIDList():
-        running = _running_logic(ts, tls)
-        if running is not None and running[0].type not in _TIMED_TYPES:
-            out[tls] = _TYPE_NAMES.get(int(running[0].type), str(running[0].type))
-    return out
+    return read_signals(ts)[0]
