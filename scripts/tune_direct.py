@@ -48,7 +48,8 @@ from advisory.messages import (
 )
 from advisory.planner import plan_intersection
 from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
-from cvadvisory.sumo.driver import RunConfig, run
+from cvadvisory.sumo.driver import run
+from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.scenario import BUILTIN_SCENARIOS, Scenario, builtin_sumocfg
 
 DENSITIES = ("low", "medium", "high")

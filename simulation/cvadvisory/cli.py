@@ -30,8 +30,8 @@ from pathlib import Path
 from typing import cast
 
 from .errors import failure_code, failure_line
-from .sumo.driver import CONTROLLERS, Controller, Pacing
 from .sumo.maps import DEFAULT_RANGE_M
+from .sumo.runconfig import CONTROLLERS, Controller, Pacing
 from .sumo.scenario import BUILTIN_SCENARIOS, DENSITIES
 
 TRANSPORTS = ("inproc", "local", "aws")
@@ -270,7 +270,8 @@ def _cv_types(args: argparse.Namespace) -> frozenset[str] | None:
 def _simulate(args: argparse.Namespace) -> int:
     from .experiment import CloudOptions, session_factory
     from .report import load_run, write_report
-    from .sumo.driver import RunConfig, run
+    from .sumo.driver import run
+    from .sumo.runconfig import RunConfig
     from .sumo.scenario import Scenario, builtin_sumocfg
 
     if args.sumocfg is not None:

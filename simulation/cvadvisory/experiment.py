@@ -18,8 +18,9 @@ from pathlib import Path
 from typing import Any, Literal
 
 from .report import find_runs, write_report
-from .sumo.driver import Controller, Pacing, RunConfig, SessionFactory, run
+from .sumo.driver import run
 from .sumo.maps import DEFAULT_RANGE_M
+from .sumo.runconfig import Controller, Pacing, RunConfig, SessionFactory
 from .sumo.scenario import Scenario, builtin_sumocfg
 
 REPO_ROOT = Path(__file__).resolve().parents[2]

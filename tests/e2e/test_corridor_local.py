@@ -11,7 +11,8 @@ import pytest
 
 from cvadvisory.experiment import CloudOptions, session_factory
 from cvadvisory.report import load_run, summarize
-from cvadvisory.sumo.driver import RunConfig, run
+from cvadvisory.sumo.driver import run
+from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.scenario import Scenario, ensure_corridor_net
 
 pytestmark = pytest.mark.e2e

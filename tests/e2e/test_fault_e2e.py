@@ -14,7 +14,8 @@ import pytest
 
 from cvadvisory.cloud import faults
 from cvadvisory.cloud.transports import Session, open_cloud
-from cvadvisory.sumo.driver import RunConfig, run
+from cvadvisory.sumo.driver import run
+from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.scenario import Scenario, ensure_corridor_net
 
 pytestmark = [pytest.mark.e2e, pytest.mark.slow]

@@ -11,9 +11,11 @@ import libsumo
 import pytest
 import traci.constants as tc
 
-from cvadvisory.sumo.driver import LEADER_RANGE_M, RunConfig, run
+from cvadvisory.sumo.driver import run
 from cvadvisory.sumo.measures import MeasureCollector, tit_term_eq35, ttc_eq36
+from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.scenario import Scenario, corridor_sumocfg, ensure_corridor_net
+from cvadvisory.sumo.vehicles import LEADER_RANGE_M
 
 STEP = 0.2
 

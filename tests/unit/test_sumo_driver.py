@@ -12,7 +12,8 @@ import pytest
 
 from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, Role, SolverStatus, SPaT
 from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
-from cvadvisory.sumo.driver import RunConfig, run
+from cvadvisory.sumo.driver import run
+from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.scenario import Scenario, builtin_sumocfg, ensure_corridor_net
 
 ADVISED = 6.0

@@ -17,7 +17,8 @@ import sumolib
 
 from cvadvisory.cli import main
 from cvadvisory.sumo import driver
-from cvadvisory.sumo.driver import RunConfig, run
+from cvadvisory.sumo.driver import run
+from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.runfiles import prepare_run_files
 from cvadvisory.sumo.scenario import (
     SCENARIOS_DIR,

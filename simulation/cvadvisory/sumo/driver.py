@@ -14,16 +14,15 @@ from __future__ import annotations
 import contextlib
 import csv
 import json
-import math
 import random
 import sys
 import time
-from collections.abc import Callable, Iterator, Sequence
-from contextlib import AbstractContextManager, ExitStack
-from dataclasses import asdict, dataclass, field
+from collections.abc import Iterator
+from contextlib import ExitStack
+from dataclasses import asdict
 from functools import partial
 from pathlib import Path
-from typing import Any, Literal
+from typing import Any
 
 import sumolib
 import traci.constants as tc
@@ -31,121 +30,23 @@ import traci.constants as tc
 from advisory.messages import IntersectionMap
 
 from ..cloud.api import CloudSession
-from .controllers import CloudAdvisor, glosa_options
+from .controllers import SIGNAL_FIELDS, TICK_FIELDS, CloudAdvisor
 from .demand import measured_per_lane, nominal_per_lane
-from .maps import DEFAULT_RANGE_M, maps_for_programs, maps_from_net
+from .maps import maps_for_programs, maps_from_net
 from .measures import CV_FIELDS, MeasureCollector, cv_records, read_tripinfo
 from .programs import read_program, read_signals
 from .progress import RunHorizon, SimProgress
-from .runfiles import prepare_run_files
-from .scenario import SUMO_DEFAULT_TYPES, Scenario
-from .signal_ids import scenario_signal_ids
-
-Controller = Literal["none", "none-obey", "sumo-glosa", "cloud"]
-CONTROLLERS: tuple[Controller, ...] = ("none", "none-obey", "sumo-glosa", "cloud")
-# `none-obey`: no advice, but the CVs' drivers keep the limit (speed factor 1 instead of SUMO's
-# default distribution, whose upper half drives above it): what capping at the limit costs.
-OBEY_SPEED_FACTOR = 1.0
-Pacing = Literal["lockstep", "realtime"]
-# Opens the cloud serving the given signal ids (the scenario's, before SUMO starts).
-SessionFactory = Callable[[Sequence[str]], AbstractContextManager[CloudSession]]
-
-LEADER_RANGE_M = 50.0  # TTC <= 2 s needs gap <= 2 * closing speed (< 2 * 15.6 m/s)
-_CV_VARS = (
-    tc.VAR_SPEED,
-    tc.VAR_POSITION,
-    tc.VAR_ANGLE,
-    tc.VAR_ACCELERATION,
-    tc.VAR_LEADER,
-    tc.VAR_LANE_ID,
+from .runconfig import (
+    OBEY_SPEED_FACTOR,
+    RunConfig,
+    RunResult,
+    SessionFactory,
+    glosa_equipment,
+    sumo_command,
 )
-
-
-@dataclass(frozen=True)
-class RunConfig:
-    scenario: Scenario
-    controller: Controller
-    seed: int
-    out: Path
-    group: str = "custom"
-    # vType or vTypeDistribution ids of the measured CVs; None: every vehicle
-    cv_types: frozenset[str] | None = None
-    step_length_s: float = 0.2
-    period_s: float = 1.0
-    pacing: Pacing = "lockstep"
-    budget_s: float = 1.0
-    penetration: float = 1.0
-    compliance: float = 1.0
-    gui: bool = False
-    progress: bool = True
-    begin_s: float | None = None  # None: the scenario's
-    end_s: float | None = None  # None: the scenario's (none there: until the network is empty)
-    # measure only the CVs that depart before this time; the run goes on (demand and advice
-    # included) until they have all arrived, so a slower controller is not measured on its
-    # survivors. None: every CV that departs before the end
-    measure_until_s: float | None = None
-    transport: str = ""
-    apply: Literal["setspeed", "slowdown"] = "slowdown"
-    map_range_m: float = DEFAULT_RANGE_M  # advisory range: how far upstream MAP lanes reach
-    # a compliant CV follows an advisory above its own desired speed too (up to the advised
-    # speed, which never exceeds the limit); False: advisories only slow vehicles down
-    speed_up: bool = True
-    # a CV whose lane does not lead along its route drives by itself until it has changed
-    # lanes (False: the advisory is applied throughout, overriding SUMO's merging speed)
-    merge_free: bool = True
-    sumo_args: tuple[str, ...] = ()  # extra SUMO options (e.g. an --fcd-output for a trace)
-
-
-@dataclass
-class RunResult:
-    out: Path
-    wall_s: float
-    sim_s: float
-    cvs: int
-    finished: int
-    ticks: int
-    advisories_applied: int
-    meta: dict[str, Any] = field(default_factory=dict)
-
-
-def needs_route_lane_change(vehicle: Any, vid: str) -> bool:
-    """Whether the vehicle's lane does not lead on along its route (SUMO's best-lanes offset of
-    its current lane is not 0): it has to change lanes, blocked or not yet begun."""
-    lane = vehicle.getLaneID(vid)
-    for best in vehicle.getBestLanes(vid):
-        if best[0] == lane:
-            return int(best[3]) != 0
-    return False
-
-
-class SpeedUp:
-    """Lets a compliant CV follow an advisory above its own desired speed (speed factor x lane
-    limit): SUMO's setSpeed and slowDown never exceed that unless speed mode bit 6 ("disregard
-    speed limit") is set, so the bit is set while such an advisory is applied and the driver's
-    own mode restored on release. The speed factor stays the driver's own, so tripinfo's
-    timeLoss keeps measuring against the driver's own ideal speed (docs/STUDY.md)."""
-
-    DISREGARD_LIMIT = 1 << 6
-
-    def __init__(self, vehicle: Any) -> None:
-        self._veh = vehicle
-        self._mode: dict[str, int] = {}  # vehicle -> its own speed mode, while bit 6 is set
-
-    def allow(self, vid: str, speed: float) -> None:
-        if speed >= 0.0 and speed > self.desired(vid) + 1e-6:
-            if vid not in self._mode:
-                mode = int(self._veh.getSpeedMode(vid))
-                self._veh.setSpeedMode(vid, mode | self.DISREGARD_LIMIT)
-                self._mode[vid] = mode
-        elif vid in self._mode:
-            self._veh.setSpeedMode(vid, self._mode.pop(vid))
-
-    def forget(self, vid: str) -> None:
-        self._mode.pop(vid, None)
-
-    def desired(self, vid: str) -> float:
-        """The driver's own desired speed here: speed factor x lane limit."""
-        return float(self._veh.getAllowedSpeed(vid)) * float(self._veh.getSpeedFactor(vid))
+from .runfiles import prepare_run_files
+from .signal_ids import scenario_signal_ids
+from .vehicles import CV_VARS, LEADER_RANGE_M, SpeedUp, needs_route_lane_change
 
 
 def _unit(seed: int, vehicle_id: str, what: str) -> float:
@@ -186,38 +87,12 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
     # default: every vehicle with an on-board unit (no bicycles, trams, ...)
     cv_types = demand.expand(cfg.cv_types) if cfg.cv_types is not None else demand.bsm_types()
     net = sumolib.net.readNet(str(sc.net), withInternal=True)
-    extra: list[str] = []
     maps_all = maps_from_net(net, advisory_range_m=cfg.map_range_m)
-    vtype_params: dict[str, dict[str, str]] = {}
-    if cfg.controller == "sumo-glosa":
-        builtin = sorted((cv_types & SUMO_DEFAULT_TYPES) - set(demand.vtypes)) if cv_types else []
-        if cv_types is None or (builtin and cfg.cv_types is None):
-            # every vehicle gets a device (the CVs are among them); only the CVs are measured
-            extra += ["--device.glosa.probability", "1"]
-        else:
-            if builtin:
-                raise ValueError(
-                    f"sumo-glosa equips CV types through their definitions; {builtin} are SUMO's "
-                    "built-in types: define them in a route or additional file"
-                )
-            vtype_params = {t: {"has.glosa.device": "true"} for t in cv_types}
-        extra += glosa_options(maps_all)
+    extra, vtype_params = glosa_equipment(cfg, cv_types, demand, maps_all)
     files = prepare_run_files(sc, out / "sumo", vtype_params)
     begin_s = cfg.begin_s if cfg.begin_s is not None else sc.begin_s
     end_s = cfg.end_s if cfg.end_s is not None else sc.end_s
-    binary = sumolib.checkBinary("sumo-gui" if cfg.gui else "sumo")
-    cmd = [binary, "-c", str(files.sumocfg)]
-    if cfg.begin_s is not None:
-        cmd += ["--begin", str(cfg.begin_s)]
-    if cfg.end_s is not None:
-        cmd += ["--end", str(cfg.end_s)]
-    cmd += ["--seed", str(cfg.seed), "--step-length", str(cfg.step_length_s)]
-    cmd += ["--tripinfo-output", str(out / "tripinfo.xml"), "--device.emissions.probability", "1"]
-    cmd += ["--no-step-log", "true", "--no-warnings", "true", "--duration-log.disable", "true"]
-    if cfg.gui:
-        cmd += ["--start", "true", "--quit-on-end", "true"]
-    cmd += extra
-    cmd += list(cfg.sumo_args)
+    cmd = sumo_command(cfg, files.sumocfg, extra)
     window_end = min((t for t in (end_s, cfg.measure_until_s) if t is not None), default=None)
     expected = demand.expected_count(cv_types, begin_s, window_end)
     glosa_checked = 0
@@ -304,7 +179,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                                 "device; its vType definition did not receive the parameter"
                             )
                         glosa_checked += 1
-                    veh.subscribe(vid, _CV_VARS, 0.0, 1e9, {tc.VAR_LEADER: LEADER_RANGE_M})
+                    veh.subscribe(vid, CV_VARS, 0.0, 1e9, {tc.VAR_LEADER: LEADER_RANGE_M})
                     if cfg.measure_until_s is None or sim_t < cfg.measure_until_s:
                         horizon.depart(vid, sim_t)
                         collector.add(vid, vtype, veh.getMinGap(vid))
@@ -393,8 +268,6 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
     trips = read_tripinfo(out / "tripinfo.xml")
     records = cv_records(collector, trips, connected)
     _write_csv(out / "cv.csv", CV_FIELDS, records)
-    from .controllers import SIGNAL_FIELDS, TICK_FIELDS
-
     _write_csv(out / "ticks.csv", TICK_FIELDS, tick_rows)
     _write_csv(out / "signals.csv", SIGNAL_FIELDS, signal_rows)
     lanes_of = {e.getID(): e.getLaneNumber() for e in net.getEdges()}
@@ -437,7 +310,3 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
     }
     (out / "run.json").write_text(json.dumps(meta, indent=2, default=str))
     return RunResult(out, wall, sim_t, len(records), finished, ticks, applied, meta)
-
-
-def finite_or_none(x: float) -> float | None:
-    return x if math.isfinite(x) else None

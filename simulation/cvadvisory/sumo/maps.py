@@ -37,9 +37,8 @@ fastest path's, and a lane whose limit differs carries its own ``Lane.speed_limi
 from __future__ import annotations
 
 import heapq
-import itertools
 import math
-from collections.abc import Iterable, Mapping, Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -48,15 +47,19 @@ import sumolib
 from advisory.messages import Approach, Branch, IntersectionMap, Lane
 
 from .intersections import link_class
+from .netlinks import (
+    Link,
+    is_junction,
+    is_vehicle_lane,
+    links_into,
+    merge_key,
+    signal_groups,
+    via_pieces,
+)
+from .polylines import Point, extend, node_at, polyline_length, stitch, tail
 from .v2x import SignalProgram
 
 DEFAULT_RANGE_M = 600.0
-# Vehicle classes a MAP lane must allow one of (sidewalks and bike lanes are not approaches).
-_VEHICLE_CLASSES = ("passenger", "bus", "truck", "delivery", "taxi", "coach", "motorcycle")
-_SAME_POINT_M = 1e-3
-_NODE_MATCH_M = 0.01
-
-Point = tuple[float, float]
 
 
 @dataclass(frozen=True)
@@ -84,102 +87,6 @@ class _LaneDraft:
     merge_nodes: tuple[int, ...]
     movement_groups: tuple[str, ...]
     branches: tuple[Branch, ...]
-
-
-@dataclass(frozen=True)
-class _Link:
-    pred: sumolib.net.lane.Lane
-    succ: sumolib.net.lane.Lane
-    via: tuple[sumolib.net.lane.Lane, ...]  # internal lanes, in travel order
-    direction: str
-    signalised: bool
-
-    @property
-    def via_length(self) -> float:
-        return float(sum(v.getLength() for v in self.via))
-
-    @property
-    def offset(self) -> float:
-        """Lateral jump (m) from the predecessor's end direction to the successor's start."""
-        shape = self.pred.getShape()
-        (x0, y0), (x1, y1) = shape[-2], shape[-1]
-        sx, sy = self.succ.getShape()[0]
-        seg = math.hypot(x1 - x0, y1 - y0)
-        if seg == 0.0:
-            return math.dist((x1, y1), (sx, sy))
-        return float(abs((x1 - x0) * (sy - y1) - (y1 - y0) * (sx - x1)) / seg)
-
-    @property
-    def index_jump(self) -> int:
-        return int(abs(self.pred.getIndex() - self.succ.getIndex()))
-
-
-def _is_vehicle_lane(lane: sumolib.net.lane.Lane) -> bool:
-    return any(lane.allows(c) for c in _VEHICLE_CLASSES)
-
-
-def _links_into(net: sumolib.net.Net, lane: sumolib.net.lane.Lane) -> list[_Link]:
-    """Connections from normal lanes into `lane` (turnarounds excluded)."""
-    out: list[_Link] = []
-    for from_edge, conns in lane.getEdge().getIncoming().items():
-        if from_edge.isSpecial():
-            continue
-        for c in conns:
-            if c.getToLane() != lane or c.getDirection() == "t":
-                continue
-            via: list[sumolib.net.lane.Lane] = []
-            vid = c.getViaLaneID()
-            while vid:
-                try:
-                    v = net.getLane(vid)
-                except KeyError:  # net read without internal edges: no junction shapes
-                    break
-                via.append(v)
-                nxt = [x for x in v.getOutgoing() if x.getToLane() == lane]
-                vid = nxt[0].getViaLaneID() if nxt else ""
-            out.append(
-                _Link(c.getFromLane(), lane, tuple(via), c.getDirection(), bool(c.getTLSID()))
-            )
-    return out
-
-
-def _group(
-    lane: sumolib.net.lane.Lane, tls_id: str, usable: set[str] | None
-) -> tuple[str, tuple[str, ...]] | None:
-    """The lane's signal group (its through connection's, else its first's) and those of its
-    other connections (``Lane.movement_groups``)."""
-    conns = [
-        c
-        for c in lane.getOutgoing()
-        if c.getTLSID() == tls_id
-        and c.getTLLinkIndex() >= 0
-        and (usable is None or str(c.getTLLinkIndex()) in usable)
-    ]
-    if not conns:
-        return None
-    straight = [c for c in conns if c.getDirection() == "s"]
-    group = str((straight or conns)[0].getTLLinkIndex())
-    others = sorted({str(c.getTLLinkIndex()) for c in conns} - {group}, key=int)
-    return group, tuple(others)
-
-
-def _tail(points: Sequence[Point], keep_m: float) -> list[Point]:
-    """The last `keep_m` metres of a polyline."""
-    out = [points[-1]]
-    left = keep_m
-    for a, b in zip(reversed(points[:-1]), reversed(points[1:]), strict=True):
-        seg = math.dist(a, b)
-        if seg >= left:
-            t = left / seg if seg > 0 else 0.0
-            out.append((b[0] + (a[0] - b[0]) * t, b[1] + (a[1] - b[1]) * t))
-            break
-        out.append(a)
-        left -= seg
-    return out[::-1]
-
-
-def _polyline_length(points: Sequence[Point]) -> float:
-    return sum(math.dist(a, b) for a, b in itertools.pairwise(points))
 
 
 def _read(net: sumolib.net.Net | Path | str) -> sumolib.net.Net:
@@ -214,16 +121,16 @@ def derive_maps(
         for in_lane, _out, _idx in tls.getConnections():
             lane_id = in_lane.getID()
             stop_lanes.add(lane_id)
-            if lane_id in roots or not _is_vehicle_lane(in_lane):
+            if lane_id in roots or not is_vehicle_lane(in_lane):
                 continue
-            found = _group(in_lane, tls_id, usable)
+            found = signal_groups(in_lane, tls_id, usable)
             if found is not None:
                 roots[lane_id] = (tls_id, found)
     lanes = {lid: net.getLane(lid) for lid in roots}
 
     # Explore upstream (Dijkstra on the distance to a stop line) over unsignalised links.
     dist: dict[str, float] = {lid: ln.getLength() for lid, ln in lanes.items()}
-    links_in: dict[str, list[_Link]] = {}
+    links_in: dict[str, list[Link]] = {}
     heap = [(d, lid) for lid, d in dist.items()]
     heapq.heapify(heap)
     done: set[str] = set()
@@ -234,7 +141,7 @@ def derive_maps(
         done.add(lid)
         links = [
             lk
-            for lk in _links_into(net, lanes[lid])
+            for lk in links_into(net, lanes[lid])
             if not lk.signalised and lk.pred.getID() not in stop_lanes
         ]
         links_in[lid] = links
@@ -250,7 +157,7 @@ def derive_maps(
 
     # Each explored lane's preferred successor (diverge rule), then each lane's path child
     # (merge rule): the parent links form a forest whose root-to-leaf chains are the paths.
-    succ_links: dict[str, list[_Link]] = {}
+    succ_links: dict[str, list[Link]] = {}
     for links in links_in.values():
         for lk in links:
             if lk.pred.getID() in done:
@@ -262,7 +169,7 @@ def derive_maps(
         )
         for lid, (_tls, (group, _others)) in roots.items()
     }
-    preferred: dict[str, _Link] = {}
+    preferred: dict[str, Link] = {}
 
     def through(lid: str, depth: int = 0) -> bool:
         """Whether the lane's preferred chain ends in a straight movement at a stop line."""
@@ -271,7 +178,7 @@ def derive_maps(
         lk = prefer(lid) if depth < 10_000 else None
         return lk is not None and lk.direction == "s" and through(lk.succ.getID(), depth + 1)
 
-    def prefer(pid: str) -> _Link | None:
+    def prefer(pid: str) -> Link | None:
         if pid not in preferred and pid in succ_links:
             preferred[pid] = min(
                 succ_links[pid],
@@ -287,7 +194,7 @@ def derive_maps(
 
     for pid in sorted(succ_links, key=lambda x: dist[x]):
         prefer(pid)
-    children: dict[str, list[_Link]] = {}
+    children: dict[str, list[Link]] = {}
     for lk in preferred.values():
         children.setdefault(lk.succ.getID(), []).append(lk)
 
@@ -310,7 +217,7 @@ def derive_maps(
         """The stop-line lanes a lane feeds where its road widens (a node of one road, not a
         junction), when their signals differ (a turn bay with its own phase); else none."""
         links = succ_links.get(lid, [])
-        if not links or _is_junction(links[0]):
+        if not links or is_junction(links[0]):
             return []
         ends = sorted({root_of(lk.succ.getID()) for lk in links})
         return ends if len({signals(r) for r in ends}) > 1 else []
@@ -320,11 +227,11 @@ def derive_maps(
     for root_id, (tls_id, (group, others)) in roots.items():
         root = lanes[root_id]
         shape = [(float(x), float(y)) for x, y in root.getShape()]
-        if _polyline_length(shape) > advisory_range_m:
-            shape = _tail(shape, advisory_range_m)
+        if polyline_length(shape) > advisory_range_m:
+            shape = tail(shape, advisory_range_m)
         pieces = [shape]
         normal = [root]
-        length = _polyline_length(shape)
+        length = polyline_length(shape)
         start = "boundary"
         current, seen = root_id, {root_id}
         merges: list[float] = []  # distances from the stop line of the junctions crossed
@@ -335,18 +242,18 @@ def derive_maps(
                 break
             cands = [lk for lk in children.get(current, []) if lk.pred.getID() not in seen]
             if not cands:
-                incoming = _links_into(net, lanes[current])
+                incoming = links_into(net, lanes[current])
                 signalised = [lk for lk in incoming if lk.signalised]
                 if signalised:
                     # The previous signal's junction: its internal lanes are part of the
                     # approach (a vehicle past that stop line already heads for this one).
                     start = "signal"
-                    via = _via_pieces(min(signalised, key=_merge_key))
-                    length = _extend(pieces, via, length, advisory_range_m)
+                    via = via_pieces(min(signalised, key=merge_key))
+                    length = extend(pieces, via, length, advisory_range_m)
                 elif incoming:
                     start = "shared"
                 break
-            lk = min(cands, key=_merge_key)
+            lk = min(cands, key=merge_key)
             # Upstream of a bay its movements are possible too (a vehicle's movement is unknown
             # until it picks a lane): planned there on the union of the greens.
             bay_groups = [
@@ -357,21 +264,21 @@ def derive_maps(
             ]
             if bay_groups:
                 splits.append((length, tuple(bay_groups)))
-            if _is_junction(lk):
+            if is_junction(lk):
                 merges.append(length)
-            step = [*_via_pieces(lk), [(float(x), float(y)) for x, y in lk.pred.getShape()]]
-            length = _extend(pieces, step, length, advisory_range_m)
+            step = [*via_pieces(lk), [(float(x), float(y)) for x, y in lk.pred.getShape()]]
+            length = extend(pieces, step, length, advisory_range_m)
             normal.append(lk.pred)
             current = lk.pred.getID()
             seen.add(current)
         if length >= advisory_range_m:
             start = "range"
-        polyline = _stitch(reversed(pieces))
+        polyline = stitch(reversed(pieces))
         limit = min(float(ln.getSpeed()) for ln in normal)
         movement = tuple(sorted(set(others) - {group}, key=int))
         branches = []
         for at, bay in splits:
-            node = _node_at(polyline, at)
+            node = node_at(polyline, at)
             extra = tuple(sorted(set(bay) - {group, *movement}, key=int))
             if node is not None and extra:
                 branches.append(Branch(node=node, groups=extra))
@@ -380,7 +287,7 @@ def derive_maps(
             group,
             tuple(polyline),
             float(min(max(root.getWidth(), 0.1), 10.0)),
-            tuple(sorted({n for m in merges if (n := _node_at(polyline, m)) is not None})),
+            tuple(sorted({n for m in merges if (n := node_at(polyline, m)) is not None})),
             movement,
             tuple(sorted(branches, key=lambda b: b.node)),
         )
@@ -392,7 +299,7 @@ def derive_maps(
                 approach_id=edge_id,
                 lane_id=root_id,
                 signal_group=group,
-                length_m=_polyline_length(polyline),
+                length_m=polyline_length(polyline),
                 speed_limit=limit,
                 lanes=tuple(ln.getID() for ln in reversed(normal)),
                 start=start,
@@ -403,66 +310,6 @@ def derive_maps(
         for sid, edges in sorted(by_signal.items())
     ]
     return maps, sorted(infos, key=lambda p: (p.signal_id, p.approach_id, p.lane_id))
-
-
-def _merge_key(lk: _Link) -> tuple[bool, int, int, float, str]:
-    """Order of the links into one lane: which predecessor the path continues through."""
-    return (
-        lk.direction != "s",
-        -lk.pred.getEdge().getPriority(),
-        lk.index_jump,
-        round(lk.offset, 1),
-        lk.pred.getID(),
-    )
-
-
-def _is_junction(lk: _Link) -> bool:
-    """Whether the link's node joins three or more roads (other traffic crosses or merges
-    there), not just two edges of one road."""
-    node = lk.pred.getEdge().getToNode()
-    roads = {e.getFromNode().getID() for e in node.getIncoming() if not e.isSpecial()}
-    roads |= {e.getToNode().getID() for e in node.getOutgoing() if not e.isSpecial()}
-    return len(roads) >= 3
-
-
-def _node_at(polyline: Sequence[Point], distance: float) -> int | None:
-    """The interior polyline node at `distance` from the stop line (None: no such node)."""
-    to_stop = [0.0]
-    for a, b in itertools.pairwise(reversed(polyline)):
-        to_stop.append(to_stop[-1] + math.dist(a, b))
-    to_stop.reverse()
-    i = min(range(len(to_stop)), key=lambda k: abs(to_stop[k] - distance))
-    if 0 < i < len(polyline) - 1 and abs(to_stop[i] - distance) < _NODE_MATCH_M:
-        return i
-    return None
-
-
-def _via_pieces(lk: _Link) -> list[list[Point]]:
-    """The link's internal lanes, upstream first."""
-    return [[(float(x), float(y)) for x, y in v.getShape()] for v in reversed(lk.via)]
-
-
-def _extend(
-    pieces: list[list[Point]], step: Sequence[Sequence[Point]], length: float, range_m: float
-) -> float:
-    """Append upstream pieces (downstream first) up to `range_m`; returns the new length."""
-    for piece in step:
-        piece_len = _polyline_length(piece)
-        if length + piece_len >= range_m:
-            pieces.append(_tail(piece, range_m - length))
-            return range_m
-        pieces.append(list(piece))
-        length += piece_len
-    return length
-
-
-def _stitch(pieces: Iterable[Sequence[Point]]) -> list[Point]:
-    out: list[Point] = []
-    for piece in pieces:
-        for p in piece:
-            if not out or math.dist(out[-1], p) > _SAME_POINT_M:
-                out.append(p)
-    return out
 
 
 def _approaches(edges: Mapping[str, list[tuple[_LaneDraft, float]]]) -> tuple[Approach, ...]:
@@ -515,12 +362,12 @@ def maps_for_programs(
 
 
 def lane_length(lane: Lane) -> float:
-    return _polyline_length(lane.polyline)
+    return polyline_length(lane.polyline)
 
 
 def branch_points(lane: Lane) -> list[tuple[float, tuple[str, ...]]]:
     """(distance from the stop line, groups) of each of the lane's branches."""
-    return [(_polyline_length(lane.polyline[b.node :]), b.groups) for b in lane.branches]
+    return [(polyline_length(lane.polyline[b.node :]), b.groups) for b in lane.branches]
 
 
 def approach_length(imap: IntersectionMap) -> float:
