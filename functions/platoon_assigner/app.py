@@ -24,7 +24,7 @@ Error classes (decided per class, so a poison record never blocks the shard):
 - late tick: logged rejection ``late_tick`` + ``LateTicks``, no history row (the driver reports
   the tick as incomplete). A SPaT is late when the batch holds an admitted SPaT of its signal
   that fits the MAP and is newer by more than the planner's future tolerance (1 s) and at most
-  ``SUPERSEDE_WINDOW_S``: the batch
+  ``admission.SUPERSEDE_WINDOW_S``: the batch
   is a backlog (retries after throttling), the vehicles' BSMs are newer than this tick can use,
   and the newest tick plans with where they are now; or when most vehicles read reported more
   than 1 s after it (planner.LateTickError: a replay, or a backlog the batch does not show).
@@ -59,17 +59,13 @@ from aws_lambda_powertools.utilities.batch import (
 )
 from aws_lambda_powertools.utilities.batch.types import PartialItemFailureResponse
 from aws_lambda_powertools.utilities.data_classes.kinesis_stream_event import KinesisStreamRecord
-from aws_lambda_powertools.utilities.parser.models import (
-    KinesisDataStreamRecord,
-    KinesisDataStreamRecordPayload,
-)
 from aws_lambda_powertools.utilities.typing import LambdaContext
-from pydantic import Json, ValidationError
+from pydantic import ValidationError
 
 from advisory.messages import IntersectionMap, SPaT
-from advisory.planner import FUTURE_TOLERANCE_S, LateTickError, plan_intersection
+from advisory.planner import LateTickError, plan_intersection
 from advisory.tiles import tiles_for_map
-from advisory_cloud.admission import ArrivalWindow, admit, already_assigned
+from advisory_cloud.admission import SUPERSEDE_WINDOW_S, ArrivalWindow, admit, already_assigned
 from advisory_cloud.errors import is_permanent
 from advisory_cloud.invoker import OptimizerInvoker, lambda_client
 from advisory_cloud.naming import signal_of_stream, stream_of_arn
@@ -88,21 +84,11 @@ from advisory_cloud.repositories import (
     dynamodb_client,
 )
 from advisory_cloud.settings import Settings
+from advisory_cloud.spat_records import SpatBatch, parse_spat
 from advisory_cloud.trajectories import TrajectoryRepository
 
 _obs = instruments()
 logger, metrics, tracer = _obs.logger, _obs.metrics, _obs.tracer
-
-
-class SpatPayload(KinesisDataStreamRecordPayload):
-    # The parent's validator base64-decodes ``data``; Json then parses it into a SPaT.
-    data: Json[SPaT]  # type: ignore[assignment]
-
-
-class SpatRecord(KinesisDataStreamRecord):
-    """A Kinesis Data Streams record whose decoded data validates as a SPaT."""
-
-    kinesis: SpatPayload
 
 
 @dataclass
@@ -209,65 +195,8 @@ def _reject(
     )
 
 
-# A newer SPaT of the signal later in the batch supersedes one at most this much older (a SPaT
-# far in the future, e.g. a bad clock, must not supersede good ones).
-SUPERSEDE_WINDOW_S = 60.0
-
-
-@dataclass
-class _Batch:
-    """What one invocation knows across its records."""
-
-    parsed: dict[str, SPaT | ValidationError]  # sequence number -> the record's SPaT
-    # signal -> the batch's valid SPaTs that admission lets in, in record order: only those may
-    # supersede another (a forged future tick must not make the real one late)
-    by_signal: dict[str, list[SPaT]]
-    seen: set[str] = field(default_factory=set)  # event ids (shard:sequence number) done
-
-    @classmethod
-    def of(cls, event: Mapping[str, Any], deps: Deps) -> _Batch:
-        """Parse every record once; only admitted SPaTs (their stream's signal, dated near
-        their arrival) can supersede."""
-        parsed: dict[str, SPaT | ValidationError] = {}
-        by_signal: dict[str, list[SPaT]] = {}
-        records = event.get("Records") if isinstance(event, Mapping) else None
-        for raw in records if isinstance(records, list) else []:
-            try:
-                seq = str(raw["kinesis"]["sequenceNumber"])
-            except (KeyError, TypeError):
-                continue  # the batch processor reports what it cannot read
-            try:
-                record = SpatRecord.model_validate(raw)
-            except ValidationError as err:
-                parsed[seq] = err
-                continue
-            spat = parsed[seq] = record.kinesis.data
-            bound = deps.signal_of_arn(str(raw.get("eventSourceARN") or ""))
-            if admit(spat, bound, record.kinesis.approximateArrivalTimestamp, deps.window) is None:
-                by_signal.setdefault(spat.signal_id, []).append(spat)
-        return cls(parsed, by_signal)
-
-    def superseded_by(self, spat: SPaT, imap: IntersectionMap) -> float | None:
-        """Timestamp of the newest SPaT of the batch that supersedes ``spat`` (None: none)."""
-        later = [
-            other.timestamp
-            for other in self.by_signal.get(spat.signal_id, ())
-            if FUTURE_TOLERANCE_S < other.timestamp - spat.timestamp <= SUPERSEDE_WINDOW_S
-            and _fits(imap, other)
-        ]
-        return max(later) if later else None
-
-
-def _fits(imap: IntersectionMap, spat: SPaT) -> bool:
-    try:
-        imap.check_spat(spat)
-    except ValueError:
-        return False
-    return True
-
-
 @tracer.capture_method(capture_response=False)
-def process_record(record: KinesisStreamRecord, deps: Deps, batch: _Batch) -> None:
+def process_record(record: KinesisStreamRecord, deps: Deps, batch: SpatBatch) -> None:
     """One SPaT record; returns normally on success, rejection or duplicate; raises if transient."""
     try:
         _process(record, deps, batch)
@@ -284,15 +213,12 @@ def process_record(record: KinesisStreamRecord, deps: Deps, batch: _Batch) -> No
         raise
 
 
-def _process(record: KinesisStreamRecord, deps: Deps, batch: _Batch) -> None:
+def _process(record: KinesisStreamRecord, deps: Deps, batch: SpatBatch) -> None:
     started = time.perf_counter()
     logger.set_correlation_id(None)
     spat_or_error = batch.parsed.get(record.kinesis.sequence_number)
     if spat_or_error is None:  # not seen by the pre-scan (no sequence number there)
-        try:
-            spat_or_error = SpatRecord.model_validate(record.raw_event).kinesis.data
-        except ValidationError as err:
-            spat_or_error = err
+        spat_or_error = parse_spat(record.raw_event)
     if isinstance(spat_or_error, ValidationError):
         _reject("invalid_record", record, str(spat_or_error))
         return
@@ -418,7 +344,9 @@ def handle(
     processor = BatchProcessor(event_type=EventType.KinesisDataStreams)
     return process_partial_response(
         event=event,
-        record_handler=partial(process_record, deps=deps, batch=_Batch.of(event, deps)),
+        record_handler=partial(
+            process_record, deps=deps, batch=SpatBatch.of(event, deps.signal_of_arn, deps.window)
+        ),
         processor=processor,
         context=context,
     )

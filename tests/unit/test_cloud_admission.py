@@ -1,4 +1,5 @@
-"""advisory_cloud.admission: the arrival window's edges and what counts as a redelivery."""
+"""advisory_cloud.admission: the arrival window's edges, which newer SPaT supersedes a tick, and
+what counts as a redelivery."""
 
 from __future__ import annotations
 
@@ -8,7 +9,14 @@ from pathlib import Path
 import pytest
 
 from advisory.messages import SPaT
-from advisory_cloud.admission import ArrivalWindow, admit, already_assigned
+from advisory.planner import FUTURE_TOLERANCE_S
+from advisory_cloud.admission import (
+    SUPERSEDE_WINDOW_S,
+    ArrivalWindow,
+    admit,
+    already_assigned,
+    superseded_by,
+)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fixtures"))
 
@@ -53,3 +61,26 @@ def test_only_redeliveries_are_duplicates() -> None:
     assert not already_assigned(first, later)  # a later record of the tick: process it
     assert already_assigned(later, first)  # an earlier one after a later one: redelivery
     assert already_assigned("shard-x", "shard-x") and not already_assigned("a", "b")
+
+
+@pytest.mark.parametrize(
+    ("later_s", "superseded"),
+    [
+        (FUTURE_TOLERANCE_S, False),  # within the planner's tolerance: the same moment
+        (FUTURE_TOLERANCE_S + 0.01, True),
+        (SUPERSEDE_WINDOW_S, True),
+        (SUPERSEDE_WINDOW_S + 0.01, False),  # too far ahead: a bad clock, not a newer tick
+        (-5.0, False),  # an older SPaT never supersedes
+    ],
+)
+def test_a_newer_spat_supersedes_within_its_window(later_s: float, superseded: bool) -> None:
+    t = 1_767_225_600.0
+    got = superseded_by(spat(t), [spat(t + later_s)], lambda _s: True)
+    assert got == (t + later_s if superseded else None)
+
+
+def test_the_newest_fitting_spat_supersedes() -> None:
+    t = 1_767_225_600.0
+    others = [spat(t + 3.0), spat(t + 5.0), spat(t + 9.0)]
+    assert superseded_by(spat(t), others, lambda s: s.timestamp < t + 8.0) == t + 5.0
+    assert superseded_by(spat(t), others, lambda _s: False) is None

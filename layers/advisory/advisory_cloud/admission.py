@@ -15,9 +15,15 @@ docs/SECURITY.md ("SPaT bound to its producer") gives the reasons. In short:
 
 from __future__ import annotations
 
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 
 from advisory.messages import SPaT
+from advisory.planner import FUTURE_TOLERANCE_S
+
+# A newer SPaT of the signal later in the batch supersedes one at most this much older (a SPaT
+# far in the future, e.g. a bad clock, must not supersede good ones).
+SUPERSEDE_WINDOW_S = 60.0
 
 
 @dataclass(frozen=True)
@@ -61,6 +67,21 @@ def admit(
             "signal_mismatch", f"SPaT of {spat.signal_id!r} on the stream of {stream_signal!r}"
         )
     return window.check(spat.timestamp, arrival)
+
+
+def superseded_by(
+    spat: SPaT, admitted: Iterable[SPaT], fits: Callable[[SPaT], bool]
+) -> float | None:
+    """Timestamp of the newest of ``admitted`` (the batch's admitted SPaTs of the signal) that
+    supersedes ``spat``: newer by more than the planner's future tolerance and at most
+    SUPERSEDE_WINDOW_S, and fitting the MAP (``fits``). None: none does."""
+    later = [
+        other.timestamp
+        for other in admitted
+        if FUTURE_TOLERANCE_S < other.timestamp - spat.timestamp <= SUPERSEDE_WINDOW_S
+        and fits(other)
+    ]
+    return max(later) if later else None
 
 
 def _sequence(seq: str) -> int | None:

@@ -54,13 +54,14 @@ from advisory.messages import (
     SPaT,
 )
 from advisory.planner import FUTURE_TOLERANCE_S, IntersectionPlan, LateTickError, plan_intersection
+from advisory_cloud.admission import SUPERSEDE_WINDOW_S
 from advisory_cloud.models import item_to_advisory
 from advisory_cloud.naming import signal_of_stream, stream_of_arn
 from advisory_cloud.repositories import IntersectionRepository
+from advisory_cloud.spat_records import SpatRecord
 from cvadvisory.synthetic import cross_map, platoon_bsms, red_main_spat, two_phase_plan
 
 SEED = int(os.environ.get("FUZZ_SEED", "20260101"))
-SUPERSEDE_WINDOW_S = ASSIGNER.SUPERSEDE_WINDOW_S
 
 # Valid signals far apart (no tile shared); F3's clock runs near the end of the epoch range.
 SIGNALS = {"F1": (21_000.0, fx.T0), "F2": (41_000.0, fx.T0 + 0.25), "F3": (61_000.0, 4.1e9)}
@@ -325,7 +326,7 @@ def _data(record: dict[str, Any]) -> bytes:
 
 def _parse(record: dict[str, Any]) -> SPaT | None:
     try:
-        spat: SPaT = ASSIGNER.SpatRecord.model_validate(record).kinesis.data
+        spat: SPaT = SpatRecord.model_validate(record).kinesis.data
     except ValidationError:
         return None
     return spat
