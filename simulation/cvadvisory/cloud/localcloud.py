@@ -40,7 +40,7 @@ from .lambda_runtime import (
     function_arn,
     lambda_environment,
 )
-from .motoserver import MotoProcess
+from .motoprocess import MotoProcess
 from .registry import register_deployment
 from .stacks import DEFAULT_SIGNAL_TEMPLATE, DEFAULT_TEMPLATE, Deployment
 
