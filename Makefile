@@ -11,13 +11,13 @@ CHECKOV := $(CHECKOV_VENV)/bin/checkov
 CHECKOV_VERSION := 3.4.5
 STAMP := $(VENV)/.installed
 
-.PHONY: install study test test-slow lint typecheck unit integration e2e bench scale cost sam-validate sam-build checkov clean
+.PHONY: install lock study test test-slow lint typecheck unit integration e2e bench scale cost sam-validate sam-build checkov clean
 
-$(STAMP): pyproject.toml layers/advisory/requirements.txt
+$(STAMP): pyproject.toml layers/advisory/requirements.txt constraints.txt
 	@test -n "$(PY312)" || { echo "no Python 3.11-3.13 found" >&2; exit 1; }
 	test -x $(BIN)/python || $(PY312) -m venv $(VENV)
 	$(BIN)/python -m pip install -q --upgrade pip
-	$(BIN)/python -m pip install -q -e '.[dev]'
+	$(BIN)/python -m pip install -q -c constraints.txt -e '.[dev]'
 	touch $@
 
 $(SAM): | $(STAMP)
@@ -33,6 +33,10 @@ $(CHECKOV):
 	$(CHECKOV_VENV)/bin/python -m pip install -q checkov==$(CHECKOV_VERSION)
 
 install: $(STAMP) $(SAM) $(CHECKOV)
+
+# constraints.txt: the dependency versions the README's figures were measured with.
+lock:
+	python3 scripts/lock.py
 
 # The main job: a short study on the embedded local cloud; prints the table, writes plots.
 study: $(STAMP)
