@@ -152,7 +152,7 @@ def _without_merges(imap: IntersectionMap) -> IntersectionMap:
 
 Job = tuple[Any, ...]  # scenario, group, sumocfg, seed, controller, out, params, cv types,
 # begin, end, speed-up, depart-before, apply, merge-free, withheld lanes, vehroute output,
-# no merge nodes, penetration
+# no merge nodes, penetration, fcd output
 
 
 def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
@@ -165,6 +165,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     vehroutes = job[15] if len(job) > 15 else False
     no_merge_nodes = job[16] if len(job) > 16 else False
     penetration = job[17] if len(job) > 17 else 1.0
+    fcd = job[18] if len(job) > 18 else False
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
@@ -192,6 +193,11 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
         sumo_args=(
             ("--vehroute-output", str(Path(out) / "vehroutes.xml"), "--vehroute-output.exit-times")
             if vehroutes
+            else ()
+        )
+        + (
+            ("--fcd-output", str(Path(out) / "fcd.xml"), "--fcd-output.attributes", "speed")
+            if fcd
             else ()
         ),
     )
@@ -248,6 +254,11 @@ def main(argv: list[str]) -> int:
         help="diagnosis: write each run's vehroutes.xml with edge exit times beside tripinfo.xml",
     )
     ap.add_argument(
+        "--fcd",
+        action="store_true",
+        help="diagnosis: write each run's fcd.xml (speeds every step; scripts/slow_time.py)",
+    )
+    ap.add_argument(
         "--no-merge-nodes",
         action="store_true",
         help="ablation: drop the MAPs' merge nodes (only the lanes' upstream ends are entries)",
@@ -286,7 +297,7 @@ def main(argv: list[str]) -> int:
                                  not args.apply_while_merging,
                                  tuple(w for w in args.withhold.split(",") if w),
                                  args.vehroutes, args.no_merge_nodes,
-                                 args.penetration))  # fmt: skip
+                                 args.penetration, args.fcd))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():
