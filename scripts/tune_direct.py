@@ -287,7 +287,7 @@ def main(argv: list[str]) -> int:
     for entry in args.scenarios.split(","):
         for scen, group, cfg in scenario_groups(entry):
             groups.append((scen, group))
-            cvt = args.cv_types or ("cv" if scen in BUILTIN_SCENARIOS else None)
+            cvt = args.cv_types or ("cv" if entry in BUILTIN_SCENARIOS else None)
             for seed in range(args.first_seed, args.first_seed + args.seeds):
                 for c in controllers:
                     out = tmp / f"{scen}_{group}_{seed}_{c}"

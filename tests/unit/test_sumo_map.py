@@ -437,3 +437,39 @@ def test_nema_signals_are_not_advised(tmp_path: Path) -> None:
     assert text.startswith("1 signals")
     assert "signal J2: NEMA controller" in text and "signal J3: NEMA controller" in text
     assert sorted(running_programs(sc, tmp_path / "run")) == ["J1"]
+
+
+def test_a_loop_of_unsignalised_links_upstream_ends_the_path(tmp_path: Path) -> None:
+    """A one-way block upstream of the stop line (A→B→C→D→A, all priority junctions) is a
+    loop of unsignalised links: the MAP follows it once and stops (SUMO's game net bs3d
+    recursed without end here)."""
+    (tmp_path / "r.nod.xml").write_text(
+        '<nodes><node id="A" x="0" y="0" type="priority"/><node id="B" x="0" y="100"'
+        ' type="priority"/><node id="C" x="-100" y="100" type="priority"/><node id="D"'
+        ' x="-100" y="0" type="priority"/><node id="J" x="100" y="0" type="traffic_light"/>'
+        '<node id="E" x="300" y="0"/><node id="N" x="100" y="200"/><node id="S" x="100"'
+        ' y="-200"/></nodes>'
+    )
+    ring = ("A_B", "A", "B"), ("B_C", "B", "C"), ("C_D", "C", "D"), ("D_A", "D", "A")
+    roads = ("A_J", "A", "J"), ("J_E", "J", "E"), ("N_J", "N", "J"), ("J_S", "J", "S")
+    (tmp_path / "r.edg.xml").write_text(
+        "<edges>"
+        + "".join(
+            f'<edge id="{e}" from="{f}" to="{t}" numLanes="1" speed="13.9"/>'
+            for e, f, t in ring + roads
+        )
+        + "</edges>"
+    )
+    subprocess.run(
+        [sumolib.checkBinary("netconvert"), "-n", "r.nod.xml", "-e", "r.edg.xml", "-o",
+         "r.net.xml"],
+        cwd=tmp_path, check=True, capture_output=True,
+    )  # fmt: skip
+    net = _net(tmp_path / "r.net.xml")
+    maps, infos = derive_maps(net, None, advisory_range_m=1000.0)
+    (imap,) = maps
+    assert {a.approach_id for a in imap.approaches} == {"A_J", "N_J"}
+    (path,) = [p for p in infos if p.lane_id == "A_J_0"]
+    assert path.lanes[-1] == "A_J_0" and len(path.lanes) == len(set(path.lanes))
+    assert set(path.lanes) <= {"A_J_0", "D_A_0", "C_D_0", "B_C_0", "A_B_0"}
+    _no_shared_lanes(infos)

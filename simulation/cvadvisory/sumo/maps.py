@@ -170,26 +170,35 @@ def derive_maps(
         for lid, (_tls, (group, _others)) in roots.items()
     }
     preferred: dict[str, Link] = {}
+    # Unsignalised links can form loops upstream of a stop line (a one-way block, a
+    # roundabout): a lane whose choice is being made counts as leading nowhere.
+    choosing: set[str] = set()
 
-    def through(lid: str, depth: int = 0) -> bool:
+    def through(lid: str) -> bool:
         """Whether the lane's preferred chain ends in a straight movement at a stop line."""
-        if lid in straight_root:
-            return straight_root[lid]
-        lk = prefer(lid) if depth < 10_000 else None
-        return lk is not None and lk.direction == "s" and through(lk.succ.getID(), depth + 1)
+        seen: set[str] = set()
+        while lid not in straight_root:
+            lk = prefer(lid) if lid not in seen else None
+            if lk is None or lk.direction != "s":
+                return False
+            seen.add(lid)
+            lid = lk.succ.getID()
+        return straight_root[lid]
 
     def prefer(pid: str) -> Link | None:
-        if pid not in preferred and pid in succ_links:
+        if pid not in preferred and pid in succ_links and pid not in choosing:
+            choosing.add(pid)
             preferred[pid] = min(
                 succ_links[pid],
                 key=lambda lk: (
                     lk.direction != "s",
-                    not through(lk.succ.getID(), 1),
+                    not through(lk.succ.getID()),
                     lk.index_jump,
                     round(lk.offset, 1),
                     lk.succ.getID(),
                 ),
             )
+            choosing.discard(pid)
         return preferred.get(pid)
 
     for pid in sorted(succ_links, key=lambda x: dist[x]):
@@ -198,9 +207,13 @@ def derive_maps(
     for lk in preferred.values():
         children.setdefault(lk.succ.getID(), []).append(lk)
 
-    def root_of(lid: str) -> str:
-        """The stop-line lane that `lid`'s path leads to."""
+    def root_of(lid: str) -> str | None:
+        """The stop-line lane that `lid`'s path leads to (None: a loop of preferred links)."""
+        seen: set[str] = set()
         while lid not in roots:
+            if lid in seen or lid not in preferred:
+                return None
+            seen.add(lid)
             lid = preferred[lid].succ.getID()
         return lid
 
@@ -219,7 +232,7 @@ def derive_maps(
         links = succ_links.get(lid, [])
         if not links or is_junction(links[0]):
             return []
-        ends = sorted({root_of(lk.succ.getID()) for lk in links})
+        ends = sorted({r for lk in links if (r := root_of(lk.succ.getID())) is not None})
         return ends if len({signals(r) for r in ends}) > 1 else []
 
     infos: list[PathInfo] = []
