@@ -33,6 +33,7 @@ from .errors import failure_code, failure_line
 from .sumo.maps import DEFAULT_RANGE_M
 from .sumo.runconfig import CONTROLLERS, Controller, Pacing
 from .sumo.scenario import BUILTIN_SCENARIOS, DENSITIES
+from .termination import TERMINATED_EXIT, Terminated, sigterm_interrupts
 
 TRANSPORTS = ("inproc", "local", "aws")
 
@@ -187,7 +188,11 @@ def main(argv: list[str] | None = None) -> int:
     args_list = [a for a in args_list if a != "--debug"]
     words = [a for a in args_list[:2] if not a.startswith("-")]
     try:
-        return _main(args_list)
+        with sigterm_interrupts():
+            return _main(args_list)
+    except Terminated:
+        print("terminated", file=sys.stderr)
+        return TERMINATED_EXIT
     except KeyboardInterrupt:
         print("interrupted", file=sys.stderr)
         return 130

@@ -22,6 +22,7 @@ from .sumo.driver import run
 from .sumo.maps import DEFAULT_RANGE_M
 from .sumo.runconfig import Controller, Pacing, RunConfig, SessionFactory
 from .sumo.scenario import Scenario, builtin_sumocfg
+from .termination import stop_workers, terminate_as_interrupt
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
 DEFAULT_TEMPLATE = REPO_ROOT / "template.yaml"
@@ -166,7 +167,9 @@ def run_study(jobs: Sequence[Job], out: Path, n_jobs: int, progress: bool = True
                 bar.update(1)
         else:
             ctx = get_context("spawn")  # libsumo is process-global state
-            with ProcessPoolExecutor(max_workers=n_jobs, mp_context=ctx) as pool:
+            with ProcessPoolExecutor(
+                max_workers=n_jobs, mp_context=ctx, initializer=terminate_as_interrupt
+            ) as pool:
                 pending: set[Future[dict[str, Any]]] = {pool.submit(run_job, j) for j in todo}
                 try:
                     while pending:
@@ -175,8 +178,7 @@ def run_study(jobs: Sequence[Job], out: Path, n_jobs: int, progress: bool = True
                             f.result()
                             bar.update(1)
                 except BaseException:
-                    for f in pending:
-                        f.cancel()
+                    stop_workers(pool)
                     raise
     runs = [r for r in find_runs(out / "runs") if r.meta.get("controller")]
     wanted = {str(j.out.resolve()) for j in jobs}
