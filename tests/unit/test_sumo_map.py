@@ -473,3 +473,35 @@ def test_a_loop_of_unsignalised_links_upstream_ends_the_path(tmp_path: Path) -> 
     assert path.lanes[-1] == "A_J_0" and len(path.lanes) == len(set(path.lanes))
     assert set(path.lanes) <= {"A_J_0", "D_A_0", "C_D_0", "B_C_0", "A_B_0"}
     _no_shared_lanes(infos)
+
+
+def test_a_signal_whose_id_no_spat_can_carry_is_not_advised(tmp_path: Path) -> None:
+    """An old OSM import names a joined junction by all its nodes (here 200 characters; SPaT
+    and MAP ids hold at most 128): that signal gets no stream, no MAP and no SPaT, and the map
+    summary says why; the others are advised (before: a validation traceback)."""
+    from cvadvisory.sumo.mapview import write_map_outputs
+    from cvadvisory.sumo.signal_ids import signal_ids
+
+    d = SCENARIOS_DIR / "corridor"
+    long_id = "cluster_" + "_".join(f"{n:09d}" for n in range(20))[:192]
+    (tmp_path / "c.tll.xml").write_text(
+        (d / "corridor.tll.xml").read_text().replace('id="J2"', f'id="{long_id}"')
+    )
+    (tmp_path / "c.nod.xml").write_text(
+        (d / "corridor.nod.xml").read_text().replace('tl="J2"', f'tl="{long_id}"')
+    )
+    net = tmp_path / "c.net.xml"
+    subprocess.run(
+        [sumolib.checkBinary("netconvert"), "-n", "c.nod.xml", "-e",
+         str(d / "corridor.edg.xml"), "-i", "c.tll.xml", "--no-turnarounds", "true",
+         "--no-warnings", "true", "-o", net.name],
+        cwd=tmp_path, check=True,
+    )  # fmt: skip
+    assert len(long_id) == 200 and long_id in {t.getID() for t in _net(net).getTrafficLights()}
+    assert signal_ids([net]) == ["J1", "J3"]
+    assert [m.signal_id for m in maps_from_net(_net(net))] == ["J1", "J3"]
+    sc = Scenario(name="long-id", net=net, routes=(), additionals=())
+    text, _ = write_map_outputs(sc, tmp_path / "map")
+    assert text.startswith("2 signals")
+    assert f"signal {long_id}: its id has 200 characters, a SPaT's at most 128" in text
+    assert sorted(running_programs(sc, tmp_path / "run")) == ["J1", "J3"]

@@ -122,8 +122,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
         programs, untimed = read_signals(ts)
         if untimed and cfg.controller == "cloud":
             print(
-                f"cvadvisory: {len(untimed)} signals run controllers whose timing SUMO does not "
-                f"give (no SPaT, not advised): {untimed}",
+                f"cvadvisory: {len(untimed)} signals have no SPaT (not advised): {untimed}",
                 file=sys.stderr,
             )
         maps: list[IntersectionMap] = maps_for_programs(net, programs, cfg.map_range_m)[0]

@@ -57,6 +57,7 @@ from .netlinks import (
     via_pieces,
 )
 from .polylines import Point, extend, node_at, polyline_length, stitch, tail
+from .signal_ids import wire_id_problem
 from .v2x import SignalProgram
 
 DEFAULT_RANGE_M = 600.0
@@ -121,7 +122,7 @@ def derive_maps(
         for in_lane, _out, _idx in tls.getConnections():
             lane_id = in_lane.getID()
             stop_lanes.add(lane_id)
-            if lane_id in roots or not is_vehicle_lane(in_lane):
+            if lane_id in roots or not is_vehicle_lane(in_lane) or wire_id_problem(tls_id):
                 continue
             found = signal_groups(in_lane, tls_id, usable)
             if found is not None:

@@ -143,8 +143,8 @@ def write_map_outputs(
     programs, untimed = running_signals(scenario, out / "sumo")
     net, maps, infos = _maps(scenario, programs, range_m)
     text = summary(maps, infos, range_m)
-    for sid, kind in sorted(untimed.items()):
-        text += f"\nsignal {sid}: {kind} controller, whose timing SUMO does not give: not advised"
+    for sid, why in sorted(untimed.items()):
+        text += f"\nsignal {sid}: {why}: not advised"
     png = plot(net, maps, out / "map.png", f"{scenario.name}: MAP approaches ({range_m:.0f} m)")
     maps_json = out / "maps.json"
     maps_json.write_text(json.dumps([m.model_dump(mode="json") for m in maps], indent=1))

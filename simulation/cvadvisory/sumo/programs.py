@@ -8,6 +8,7 @@ from typing import Any
 import traci.constants as tc
 
 from .intersections import ProgramPhase, green_links
+from .signal_ids import wire_id_problem
 from .v2x import SignalProgram, program_from_logic
 
 # Controllers whose next switches TraCI reports as the program's phases run: a SPaT can be built
@@ -38,7 +39,8 @@ def read_signals(
     ts: Any, ids: Iterable[str] | None = None
 ) -> tuple[dict[str, SignalProgram], dict[str, str]]:
     """The programs of the signals (`ids`; None: all) that have a SPaT, and the signals with
-    greens whose controller type gives no SPaT timing -> that type's name."""
+    greens that have none -> why (a controller type that gives no SPaT timing, an id no SPaT
+    can carry)."""
     programs: dict[str, SignalProgram] = {}
     untimed: dict[str, str] = {}
     for tls in ts.trafficlight.getIDList() if ids is None else ids:
@@ -46,11 +48,14 @@ def read_signals(
         if running is None:
             continue
         logic, phases = running
-        if logic.type in _TIMED_TYPES:
+        if (problem := wire_id_problem(tls)) is not None:
+            untimed[tls] = problem
+        elif logic.type in _TIMED_TYPES:
             actuated = logic.type != tc.TRAFFICLIGHT_TYPE_STATIC
             programs[tls] = program_from_logic(tls, phases, actuated, logic.programID)
         else:
-            untimed[tls] = _TYPE_NAMES.get(int(logic.type), str(logic.type))
+            kind = _TYPE_NAMES.get(int(logic.type), str(logic.type))
+            untimed[tls] = f"{kind} controller, whose timing SUMO does not give"
     return programs, untimed
 
 

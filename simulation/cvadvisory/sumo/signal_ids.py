@@ -12,12 +12,30 @@ from pathlib import Path
 
 import sumolib
 
+from advisory.messages import MAX_ID_CHARS
+
 from .intersections import ProgramPhase, green_links
 from .scenario import Scenario
 
 
+def wire_id_problem(tls_id: str) -> str | None:
+    """Why a SUMO traffic light's id cannot name its signal in a SPaT or MAP (None: it can).
+
+    The testbed's roadside units send SUMO's ids as they are; such a signal is not advised.
+    """
+    if len(tls_id) > MAX_ID_CHARS:
+        return (
+            f"its id has {len(tls_id)} characters, a SPaT's at most {MAX_ID_CHARS} (netconvert "
+            "--max-join-ids abbreviates the ids of joined junctions)"
+        )
+    if any(ord(c) < 0x20 or ord(c) == 0x7F for c in tls_id):
+        return "its id holds control characters"
+    return None
+
+
 def signal_ids(files: Iterable[Path]) -> list[str]:
-    """Ids of the tlLogics with a green link in ``files`` (net and additionals), sorted."""
+    """Ids of the tlLogics with a green link in ``files`` (net and additionals) that can name a
+    signal on the wire, sorted."""
     ids: set[str] = set()
     for path in files:
         if not Path(path).is_file():
@@ -26,7 +44,7 @@ def signal_ids(files: Iterable[Path]) -> list[str]:
             phases = [
                 ProgramPhase(str(p.state), 0.0, 0.0, 0.0) for p in (logic.getChild("phase") or [])
             ]
-            if green_links(phases):
+            if green_links(phases) and wire_id_problem(str(logic.id)) is None:
                 ids.add(str(logic.id))
     return sorted(ids)
 
