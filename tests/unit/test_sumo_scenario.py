@@ -306,3 +306,35 @@ def test_sumo_glosa_runs_with_a_relative_out(
                   cv_types=frozenset({"cvd"}), progress=False)
     )  # fmt: skip
     assert res.meta["glosa_equipped"] == 6
+
+
+def test_gzipped_inputs_run_like_plain_ones(tmp_path: Path) -> None:
+    """SUMO reads gzipped nets, routes and additionals (OSM imports and calibrated scenarios
+    ship so, e.g. SUMO's own fokr_bs_demo); the testbed scans and rewrites them too (before:
+    a ParseError on the first gzipped route file)."""
+    import gzip
+
+    d = tmp_path / "gz"
+    d.mkdir()
+    for name, text in (
+        ("net.net.xml.gz", ensure_corridor_net().read_bytes()),
+        ("demand.rou.xml.gz", ROUTES.encode()),
+        ("types.add.xml.gz", VTYPES.replace("out/e1.xml", "e1.xml").encode()),
+    ):
+        (d / name).write_bytes(gzip.compress(text))
+    cfg = d / "run.sumocfg"
+    cfg.write_text(
+        """<configuration><input><net-file value="net.net.xml.gz"/>
+  <route-files value="demand.rou.xml.gz"/><additional-files value="types.add.xml.gz"/>
+  </input><time><end value="400"/></time></configuration>"""
+    )
+    sc = Scenario.from_sumocfg(cfg)
+    assert sc.demand().expand({"cvd"}) == {"car", "van"}
+    out = tmp_path / "run"
+    res = run(
+        RunConfig(scenario=sc, controller="none", seed=1, out=out,
+                  cv_types=frozenset({"cvd"}), progress=False)
+    )  # fmt: skip
+    assert res.cvs == 6 and res.finished == 6
+    # the additional with an output is rewritten, as plain XML under a plain name
+    assert (out / "sumo" / "types.add.xml").is_file() and (out / "sumo" / "e1.xml").is_file()

@@ -16,6 +16,8 @@ import xml.etree.ElementTree as ET
 from collections.abc import Iterable, Mapping, Set
 from pathlib import Path
 
+from .xmlfiles import parse_xml
+
 _EXP = re.compile(r"^\s*exp\(\s*([0-9.eE+-]+)\s*\)\s*$")
 
 
@@ -43,7 +45,7 @@ def nominal_per_lane(
     named: dict[str, str] = {}
     flows: list[ET.Element] = []
     for path in routes:
-        root = ET.parse(path).getroot()
+        root = parse_xml(path).getroot()
         for el in root:
             if el.tag == "route" and el.get("id"):
                 named[el.get("id", "")] = el.get("edges", "")

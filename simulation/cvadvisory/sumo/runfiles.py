@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from .scenario import Scenario, option_kinds
+from .xmlfiles import parse_xml, plain_name
 
 # Elements of additional files and the attribute naming the file SUMO writes.
 OUTPUT_ATTRS: Mapping[str, str] = {
@@ -77,9 +78,10 @@ class _Writer:
         return ",".join(parts)
 
     def copy_name(self, src: Path) -> Path:
-        name, i = src.name, 1
+        plain = plain_name(src.name)  # the copy is written as plain XML
+        name, i = plain, 1
         while name in self._names:
-            name, i = f"{i}_{src.name}", i + 1
+            name, i = f"{i}_{plain}", i + 1
         self._names.add(name)
         return self.workdir / name
 
@@ -92,7 +94,7 @@ def _rewrite_data_file(
     src: Path, writer: _Writer, vtype_params: Mapping[str, Mapping[str, str]]
 ) -> Path:
     """`src` itself, or a copy in workdir with outputs moved there and vType params set."""
-    tree = ET.parse(src)
+    tree = parse_xml(src)
     base = src.resolve().parent
     changed = False
     for el in tree.getroot().iter():

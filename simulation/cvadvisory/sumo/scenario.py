@@ -20,6 +20,8 @@ from pathlib import Path
 
 import sumolib
 
+from .xmlfiles import parse_xml
+
 SCENARIOS_DIR = Path(__file__).resolve().parents[2] / "scenarios"
 CORRIDOR_DIR = SCENARIOS_DIR / "corridor"
 BUILTIN_SCENARIOS = ("corridor", "arterial", "grid", "actuated")
@@ -32,7 +34,7 @@ def _paths(value: str, base: Path) -> list[Path]:
 
 def netccfg_files(netccfg: Path) -> tuple[Path, list[Path]]:
     """(output net, input files) of a netconvert configuration (paths relative to it resolved)."""
-    root = ET.parse(netccfg).getroot()
+    root = parse_xml(netccfg).getroot()
     base = netccfg.resolve().parent
     inputs = [netccfg.resolve()]
     for section in root.iter("input"):
@@ -298,7 +300,7 @@ def scan_demand(files: Iterable[Path]) -> Demand:
     dists: dict[str, tuple[str, ...]] = {}
     deps: list[Departure] = []
     for path in paths:
-        root = ET.parse(path).getroot()
+        root = parse_xml(path).getroot()
         for el in root.iter("vType"):
             vtypes[el.get("id", "")] = path
             vclasses[el.get("id", "")] = el.get("vClass", "passenger")
