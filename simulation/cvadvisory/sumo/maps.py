@@ -119,10 +119,11 @@ def derive_maps(
     for tls in sorted(net.getTrafficLights(), key=lambda t: t.getID()):
         tls_id = tls.getID()
         usable = None if usable_groups is None else usable_groups.get(tls_id, set())
+        on_wire = wire_id_problem(tls_id) is None
         for in_lane, _out, _idx in tls.getConnections():
             lane_id = in_lane.getID()
             stop_lanes.add(lane_id)
-            if lane_id in roots or not is_vehicle_lane(in_lane) or wire_id_problem(tls_id):
+            if lane_id in roots or not is_vehicle_lane(in_lane) or not on_wire:
                 continue
             found = signal_groups(in_lane, tls_id, usable)
             if found is not None:

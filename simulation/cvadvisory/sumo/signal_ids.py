@@ -11,11 +11,14 @@ from collections.abc import Iterable
 from pathlib import Path
 
 import sumolib
+from pydantic import TypeAdapter, ValidationError
 
-from advisory.messages import MAX_ID_CHARS
+from advisory.messages import MAX_ID_CHARS, Id
 
 from .intersections import ProgramPhase, green_links
 from .scenario import Scenario
+
+_WIRE_ID: TypeAdapter[str] = TypeAdapter(Id)  # the SPaT's and MAP's own id rule
 
 
 def wire_id_problem(tls_id: str) -> str | None:
@@ -28,8 +31,10 @@ def wire_id_problem(tls_id: str) -> str | None:
             f"its id has {len(tls_id)} characters, a SPaT's at most {MAX_ID_CHARS} (netconvert "
             "--max-join-ids abbreviates the ids of joined junctions)"
         )
-    if any(ord(c) < 0x20 or ord(c) == 0x7F for c in tls_id):
-        return "its id holds control characters"
+    try:
+        _WIRE_ID.validate_python(tls_id)
+    except ValidationError:
+        return "its id is not one a SPaT can carry (control characters)"
     return None
 
 
