@@ -152,7 +152,7 @@ def _without_merges(imap: IntersectionMap) -> IntersectionMap:
 
 Job = tuple[Any, ...]  # scenario, group, sumocfg, seed, controller, out, params, cv types,
 # begin, end, speed-up, depart-before, apply, merge-free, withheld lanes, vehroute output,
-# no merge nodes, penetration, fcd output
+# no merge nodes, penetration, fcd output, sumo log
 
 
 def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
@@ -166,6 +166,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     no_merge_nodes = job[16] if len(job) > 16 else False
     penetration = job[17] if len(job) > 17 else 1.0
     fcd = job[18] if len(job) > 18 else False
+    sumo_log = job[19] if len(job) > 19 else False
     params = AdvisoryParams.model_validate_json(params_json)
     sc = Scenario.from_sumocfg(Path(sumocfg), name=scenario)
     signals = [t.getID() for t in sumolib.net.readNet(str(sc.net)).getTrafficLights()]
@@ -199,14 +200,17 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
             ("--fcd-output", str(Path(out) / "fcd.xml"), "--fcd-output.attributes", "speed")
             if fcd
             else ()
-        ),
+        )
+        + (("--log", str(Path(out) / "sumo.log")) if sumo_log else ()),
     )
     run(cfg, factory if controller == "cloud" else None)  # type: ignore[arg-type]
     with (Path(out) / "cv.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if r["finished"] == "1"]
     means = [statistics.fmean(float(r[k]) for r in rows) if rows else float("nan") for k in KEYS]
+    meta = json.loads((Path(out) / "run.json").read_text())
     extra = {"cvs": len(rows), "status": dict(session.status), "tasks": session.tasks,
-             "qp_ms": 1000.0 * session.qp_s / max(1, session.tasks)}  # fmt: skip
+             "qp_ms": 1000.0 * session.qp_s / max(1, session.tasks),
+             "teleports": meta["teleports"]}  # fmt: skip
     return scenario, group, controller, seed, means, extra
 
 
@@ -259,6 +263,11 @@ def main(argv: list[str]) -> int:
         help="diagnosis: write each run's fcd.xml (speeds every step; scripts/slow_time.py)",
     )
     ap.add_argument(
+        "--sumo-log",
+        action="store_true",
+        help="diagnosis: write each run's SUMO warnings (teleports and why) to sumo.log",
+    )
+    ap.add_argument(
         "--no-merge-nodes",
         action="store_true",
         help="ablation: drop the MAPs' merge nodes (only the lanes' upstream ends are entries)",
@@ -297,7 +306,7 @@ def main(argv: list[str]) -> int:
                                  not args.apply_while_merging,
                                  tuple(w for w in args.withhold.split(",") if w),
                                  args.vehroutes, args.no_merge_nodes,
-                                 args.penetration, args.fcd))  # fmt: skip
+                                 args.penetration, args.fcd, args.sumo_log))  # fmt: skip
     t0 = time.perf_counter()
     cache: dict[str, Any] = {}
     if args.cache is not None and args.cache.exists():
@@ -316,9 +325,12 @@ def main(argv: list[str]) -> int:
     results = [done[key(j)] if key(j) in done else tuple(cache[key(j)]) for j in jobs]
     per: dict[tuple[str, str, str], dict[int, list[float]]] = defaultdict(dict)
     extras: dict[tuple[str, str, str], list[dict[str, Any]]] = defaultdict(list)
+    jams: dict[tuple[str, str, str], dict[int, int]] = defaultdict(dict)
     for scen, group, c, seed, means, extra in results:
         per[(scen, group, c)][seed] = means
         extras[(scen, group, c)].append(extra)
+        if extra.get("teleports"):
+            jams[(scen, group, c)][seed] = extra["teleports"]
     overall: dict[str, list[list[float]]] = defaultdict(list)
     doc: dict[str, Any] = {"label": args.label, "params": json.loads(args.params), "rows": []}
     for scen, group in groups:
@@ -345,6 +357,8 @@ def main(argv: list[str]) -> int:
                         f"soft {100 * st.get(SolverStatus.SOFTENED.value, 0) / tot:4.2f}% "
                         f"qp {statistics.fmean(e['qp_ms'] for e in ex):5.2f} ms")  # fmt: skip
             print(f"{scen:14s} {group:6s} {c:10s} {cells}{note}")
+            if jams[(scen, group, c)]:
+                print(f"{'':14s} {'':6s} {'':10s} teleports per seed {jams[(scen, group, c)]}")
             if c != "none" and len(ours) > 1:
                 print(f"{'':14s} {'':6s} {'':10s} per seed travel {seed_tt} loss {seed_tl}")
             if c != "none":

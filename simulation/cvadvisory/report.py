@@ -2,7 +2,9 @@
 
 A run directory holds run.json, cv.csv, ticks.csv and signals.csv (see sumo/driver.py).
 Means are per CV over the measured CVs that finished; reductions are relative to `none` on the
-seeds both controllers ran, positive = better; group "mean" averages the groups.
+seeds both controllers ran, positive = better; group "mean" averages the groups. SUMO's
+teleports (a vehicle stuck past its time-to-teleport, or collided) are counted per run: a run
+with them compares a gridlock, not only the advice, and the report says so.
 """
 
 from __future__ import annotations
@@ -47,6 +49,8 @@ class RunData:
     processing_ms: list[float] = field(default_factory=list)
     e2e_ms: list[float] = field(default_factory=list)
     meta: dict[str, Any] = field(default_factory=dict)
+    teleports: int = 0  # of all vehicles in the run
+    unfinished: int = 0  # measured CVs still en route at the run's end
 
 
 def _floats(path: Path, column: str) -> list[float]:
@@ -64,11 +68,14 @@ def _floats(path: Path, column: str) -> list[float]:
 def load_run(directory: Path) -> RunData:
     meta = json.loads((directory / "run.json").read_text())
     cvs: list[dict[str, float]] = []
+    unfinished = 0
     with (directory / "cv.csv").open(newline="") as fh:
         for row in csv.DictReader(fh):
             if row.get("finished") == "1":
                 # records written before a measure existed lack its column: NaN, not a crash
                 cvs.append({c: float(row.get(c) or "nan") for c in MEASURES.values()})
+            else:
+                unfinished += 1
     return RunData(
         controller=str(meta["controller"]),
         group=str(meta["group"]),
@@ -78,6 +85,8 @@ def load_run(directory: Path) -> RunData:
         processing_ms=_floats(directory / "signals.csv", "processing_ms"),
         e2e_ms=_floats(directory / "ticks.csv", "e2e_ms"),
         meta=meta,
+        teleports=int(meta.get("teleports", 0)),
+        unfinished=unfinished,
     )
 
 
@@ -135,6 +144,7 @@ def summarize(runs: Sequence[RunData], scenario: str | None = None) -> dict[str,
             if not rs:
                 continue
             entry: dict[str, Any] = {"runs": len(rs), "cvs": sum(len(r.cvs) for r in rs)}
+            entry.update(_counts(rs))
             for key, col in MEASURES.items():
                 entry[key] = _clean(_pooled(rs, col))
             entry["processing_ms_p95"] = _clean(_p95([x for r in rs for x in r.processing_ms]))
@@ -142,8 +152,7 @@ def summarize(runs: Sequence[RunData], scenario: str | None = None) -> dict[str,
             per[g] = entry
         if per:
             mean: dict[str, Any] = {
-                "runs": sum(e["runs"] for e in per.values()),
-                "cvs": sum(e["cvs"] for e in per.values()),
+                key: sum(e[key] for e in per.values()) for key in ("runs", "cvs", *COUNTS)
             }
             for key in (*MEASURES, "processing_ms_p95", "e2e_ms_p95"):
                 vals = [e[key] for e in per.values() if e[key] is not None]
@@ -171,6 +180,30 @@ def summarize(runs: Sequence[RunData], scenario: str | None = None) -> dict[str,
         reductions[c] = red
     name = scenario or (runs[0].scenario if runs else "")
     return {"scenario": name, "controllers": out_c, "reductions_pct": reductions}
+
+
+COUNTS = ("unfinished", "teleports", "runs_teleported")
+
+
+def _counts(runs: Sequence[RunData]) -> dict[str, int]:
+    return {
+        "unfinished": sum(r.unfinished for r in runs),
+        "teleports": sum(r.teleports for r in runs),
+        "runs_teleported": sum(1 for r in runs if r.teleports),
+    }
+
+
+def teleport_note(runs: Sequence[RunData]) -> str:
+    """A warning naming the runs in which SUMO teleported vehicles, or "" when none did."""
+    hit = sorted((r.controller, r.group, r.seed, r.teleports) for r in runs if r.teleports)
+    if not hit:
+        return ""
+    names = ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in hit)
+    return (
+        f"**{len(hit)} of {len(runs)} runs had teleports** (SUMO removes a vehicle stuck past "
+        f"its time-to-teleport, or collided, and puts it further on): {names}. Their means "
+        "include a gridlock; compare those seeds with care."
+    )
 
 
 def _paired(base: list[RunData], ours: list[RunData]) -> tuple[list[RunData], list[RunData]]:
@@ -282,6 +315,7 @@ def write_report(runs: Sequence[RunData], outdir: Path, *, figures: bool = True)
         "",
         table3(runs, summary),
         "",
+        *([note, ""] if (note := teleport_note(runs)) else []),
         "## Per-CV means",
         "",
         _means_table(summary),
@@ -298,14 +332,15 @@ def write_report(runs: Sequence[RunData], outdir: Path, *, figures: bool = True)
 def _means_table(summary: dict[str, Any]) -> str:
     lines = [
         "| controller | group | runs | CVs | stopped delay (s) | travel time (s) "
-        "| time loss (s) | TIT (s²) | fuel (g) |",
-        "|---|---|---|---|---|---|---|---|---|",
+        "| time loss (s) | TIT (s²) | fuel (g) | unfinished | teleports |",
+        "|---|---|---|---|---|---|---|---|---|---|---|",
     ]
     for c, per in summary["controllers"].items():
         for g, e in per.items():
             lines.append(
                 f"| {c} | {g} | {e['runs']} | {e['cvs']} | {_fmt(e['stopped_delay_s'], 2)} | "
                 f"{_fmt(e['travel_time_s'], 2)} | {_fmt(e['time_loss_s'], 2)} | "
-                f"{_fmt(e['tit_s2'], 3)} | {_fmt(e['fuel_g'], 1)} |"
+                f"{_fmt(e['tit_s2'], 3)} | {_fmt(e['fuel_g'], 1)} | {e['unfinished']} | "
+                f"{e['teleports']} |"
             )
     return "\n".join(lines)

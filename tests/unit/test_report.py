@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from cvadvisory.report import RunData, seed_reductions, summarize, write_report
+from cvadvisory.report import RunData, load_run, seed_reductions, summarize, write_report
 
 
 def cv(sd: float, tt: float, tit: float = 0.0, fuel: float = 100.0) -> dict[str, float]:
@@ -87,3 +87,27 @@ def test_group_labels_carry_the_demand() -> None:
     rs = [RunData("none", "low", 1, "corridor", [], meta={"demand_veh_h_lane": 633.0})]
     assert group_label(rs, "low") == "low\n633 veh/h/lane"
     assert group_label(rs, "high") == "high"
+
+
+def test_teleports_and_unfinished_cvs_are_counted_and_flagged(tmp_path: Path) -> None:
+    rs = runs()
+    assert "teleports" not in write_report(rs, tmp_path / "clean", figures=False).split("Per-CV")[0]
+    rs[4].teleports, rs[6].teleports, rs[6].unfinished = 3, 1, 2  # cloud low 2, cloud high 1
+    s = summarize(rs)["controllers"]["cloud"]
+    assert (s["low"]["teleports"], s["low"]["runs_teleported"], s["low"]["unfinished"]) == (3, 1, 0)
+    assert (s["mean"]["teleports"], s["mean"]["runs_teleported"], s["mean"]["unfinished"]) == (
+        4, 2, 2)  # fmt: skip
+    assert summarize(rs)["controllers"]["none"]["mean"]["teleports"] == 0
+    text = write_report(rs, tmp_path / "jam", figures=False)
+    assert "2 of 8 runs had teleports" in text
+    assert "cloud high seed 1 (1), cloud low seed 2 (3)" in text
+    assert "| cloud | high | 1 | 1 | 20.00 | 330.00 | 180.00 | 2.000 | 150.0 | 2 | 1 |" in text
+
+
+def test_load_run_reads_teleports_and_unfinished_cvs(tmp_path: Path) -> None:
+    (tmp_path / "run.json").write_text(json.dumps(
+        {"controller": "cloud", "group": "low", "seed": 1, "teleports": 2}))  # fmt: skip
+    (tmp_path / "cv.csv").write_text(
+        "vehicle_id,finished,travel_time_s\na,1,100\nb,0,\nc,0,\n")  # fmt: skip
+    r = load_run(tmp_path)
+    assert (r.teleports, r.unfinished, len(r.cvs)) == (2, 2, 1)

@@ -459,3 +459,20 @@ def test_a_program_switch_changes_the_spat_and_a_dark_signal_sends_none(tmp_path
         assert abs(s.signal_clock + s.movements["3"].likely_end - s.timestamp - switch) <= 1.0
         checked += 1
     assert checked > 50
+
+
+def test_teleports_are_counted_per_vehicle_and_run(tmp_path: Path, scenario: Scenario) -> None:
+    # the side-street vehicle waits at J1's red longer than SUMO lets it: it teleports
+    res = run(
+        RunConfig(scenario=scenario, controller="none", seed=1, out=tmp_path / "t",
+                  cv_types=None, progress=False, sumo_args=("--time-to-teleport", "2")),
+    )  # fmt: skip
+    with (tmp_path / "t" / "cv.csv").open() as fh:
+        rows = {r["vehicle_id"]: int(r["teleports"]) for r in csv.DictReader(fh)}
+    assert rows["bg0"] >= 1
+    assert res.meta["teleports"] == sum(rows.values()) >= 1
+    clean = run(
+        RunConfig(scenario=scenario, controller="none", seed=1, out=tmp_path / "c",
+                  cv_types=None, progress=False),
+    )  # fmt: skip
+    assert clean.meta["teleports"] == 0

@@ -162,6 +162,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
         )
         veh = ts.vehicle
         step = 0
+        teleports = 0  # of every vehicle, measured or not: a jammed run is not a clean comparison
         while True:
             ts.simulationStep()
             step += 1
@@ -203,6 +204,9 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                 if speed_up is not None:
                     speed_up.forget(vid)
 
+            if jumps := ts.simulation.getStartingTeleportIDList():
+                teleports += len(jumps)
+                collector.teleported(jumps)
             res = veh.getAllSubscriptionResults()
             speeds = {v: r[tc.VAR_SPEED] for v, r in res.items()}
             leaders = {v: r[tc.VAR_LEADER] for v, r in res.items() if tc.VAR_LEADER in r}
@@ -298,6 +302,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
         "finished": finished,
         "ticks": ticks,
         "advisories_applied": applied,
+        "teleports": teleports,
         "sumo_cmd": cmd[1:],
         "sumo_files": {
             "config": str(files.sumocfg),

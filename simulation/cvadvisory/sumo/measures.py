@@ -4,7 +4,8 @@ Per measured vehicle: stopped delay (time at speed < 0.1 m/s), travel time (trip
 time loss (tripinfo timeLoss: time lost against driving at the vehicle's own ideal speed, its
 speed factor times the lane limit, so slow driving counts as well as stops), TIT by eqs 35–36
 against the same-lane leader (every simulation step, integrated over time, so TIT is in s² and
-independent of the step length), fuel and CO2 from the emissions device (g).
+independent of the step length), fuel and CO2 from the emissions device (g), and how often SUMO
+teleported the vehicle (a gridlock or collision: the trip's times are then not all driven).
 """
 
 from __future__ import annotations
@@ -40,6 +41,7 @@ class VehicleMeasures:
     tit_s2: float = 0.0
     min_ttc_s: float = math.inf
     advised_ticks: int = 0
+    teleports: int = 0
 
 
 @dataclass
@@ -53,6 +55,12 @@ class MeasureCollector:
 
     def add(self, vehicle_id: str, vtype: str, min_gap: float) -> None:
         self.vehicles[vehicle_id] = VehicleMeasures(vehicle_id, vtype, min_gap)
+
+    def teleported(self, vehicle_ids: Iterable[str]) -> None:
+        """Vehicles SUMO starts teleporting: stuck past its time-to-teleport, or collided."""
+        for vid in vehicle_ids:
+            if (m := self.vehicles.get(vid)) is not None:
+                m.teleports += 1
 
     def step(
         self,
@@ -144,6 +152,7 @@ CV_FIELDS = (
     "fuel_g",
     "co2_g",
     "advised_ticks",
+    "teleports",
 )
 
 
@@ -172,6 +181,7 @@ def cv_records(
                 "fuel_g": t.fuel_g if t else math.nan,
                 "co2_g": t.co2_g if t else math.nan,
                 "advised_ticks": m.advised_ticks,
+                "teleports": m.teleports,
             }
         )
     return rows

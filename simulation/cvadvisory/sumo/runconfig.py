@@ -107,7 +107,9 @@ def sumo_command(cfg: RunConfig, sumocfg: Path, extra: Sequence[str]) -> list[st
         cmd += ["--end", str(cfg.end_s)]
     cmd += ["--seed", str(cfg.seed), "--step-length", str(cfg.step_length_s)]
     cmd += ["--tripinfo-output", str(out / "tripinfo.xml"), "--device.emissions.probability", "1"]
-    cmd += ["--no-step-log", "true", "--no-warnings", "true", "--duration-log.disable", "true"]
+    cmd += ["--no-step-log", "true", "--duration-log.disable", "true"]
+    if "--log" not in cfg.sumo_args:  # SUMO takes an option once: a log keeps the warnings
+        cmd += ["--no-warnings", "true"]
     if cfg.gui:
         cmd += ["--start", "true", "--quit-on-end", "true"]
     return cmd + list(extra) + list(cfg.sumo_args)
