@@ -476,3 +476,12 @@ def test_teleports_are_counted_per_vehicle_and_run(tmp_path: Path, scenario: Sce
                   cv_types=None, progress=False),
     )  # fmt: skip
     assert clean.meta["teleports"] == 0
+
+
+def test_a_mesoscopic_run_is_refused_with_the_reason(tmp_path: Path, scenario: Scenario) -> None:
+    # queue-based meso gives every controller the same figures: a comparison that means nothing
+    with pytest.raises(ValueError, match="mesoscopic model"):
+        run(
+            RunConfig(scenario=scenario, controller="none", seed=1, out=tmp_path / "m",
+                      cv_types=None, progress=False, sumo_args=("--mesosim", "true")),
+        )  # fmt: skip

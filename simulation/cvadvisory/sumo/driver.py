@@ -48,6 +48,13 @@ from .runfiles import prepare_run_files
 from .signal_ids import scenario_signal_ids
 from .vehicles import CV_VARS, LEADER_RANGE_M, SpeedUp, needs_route_lane_change
 
+# The measures (stops, leader gaps) and the advice (a speed per vehicle) are microscopic.
+MESO_UNSUPPORTED = (
+    "SUMO's mesoscopic model (--mesosim) moves vehicles queue by queue, without the speeds, "
+    "stops and gaps of single vehicles that the advice sets and the measures count; run the "
+    "scenario without mesosim"
+)
+
 
 def _unit(seed: int, vehicle_id: str, what: str) -> float:
     """A per-vehicle uniform draw independent of insertion order (same on every controller)."""
@@ -119,6 +126,8 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
             # missing one is a one-line error here, signals.MissingSignalsError).
             session = stack.enter_context(session_factory(scenario_signal_ids(sc)))
         ts = stack.enter_context(_sumo(cmd, cfg.gui))
+        if ts.simulation.getOption("mesosim") == "true":
+            raise ValueError(MESO_UNSUPPORTED)
         programs, untimed = read_signals(ts)
         if untimed and cfg.controller == "cloud":
             print(
