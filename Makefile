@@ -56,11 +56,14 @@ sam-validate: $(STAMP) $(SAM)
 	PATH="$(SAM_VENV)/bin:$$PATH" $(SAM) validate --lint --region us-east-1
 	PATH="$(SAM_VENV)/bin:$$PATH" $(SAM) validate --lint --region us-east-1 -t signal.yaml
 
-# sam build resolves python3.12 from PATH for BuildMethod python3.12.
+# sam build resolves python3.12 from PATH for BuildMethod python3.12; PIP_CONSTRAINT makes its
+# pip install the layer at constraints.txt's versions (what the figures were measured with)
+# instead of the newest within requirements.txt's ranges.
+SAM_BUILD_ENV = PIP_CONSTRAINT="$(CURDIR)/constraints.txt" \
+  PATH="$$(dirname $$(scripts/find-python.sh 3.12)):$(SAM_VENV)/bin:$$PATH"
 sam-build: $(SAM)
-	PATH="$$(dirname $$(scripts/find-python.sh 3.12)):$(SAM_VENV)/bin:$$PATH" $(SAM) build --region us-east-1
-	PATH="$$(dirname $$(scripts/find-python.sh 3.12)):$(SAM_VENV)/bin:$$PATH" $(SAM) build --region us-east-1 \
-	  -t signal.yaml --build-dir .aws-sam/signal-build
+	$(SAM_BUILD_ENV) $(SAM) build --region us-east-1
+	$(SAM_BUILD_ENV) $(SAM) build --region us-east-1 -t signal.yaml --build-dir .aws-sam/signal-build
 
 # 0 failed checks; a skip lives in the template beside its resource, with its reason
 # (docs/SECURITY.md). --skip-download: offline, no Prisma Cloud guideline fetch.

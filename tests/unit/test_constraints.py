@@ -55,3 +55,20 @@ def test_the_layer_and_the_project_name_the_same_ranges() -> None:
         if line.strip() and not line.startswith("#"):
             req = Requirement(line)
             assert str(project[canonicalize_name(req.name)].specifier) == str(req.specifier)
+
+
+BUILT_LAYER = ROOT / ".aws-sam" / "build" / "AdvisoryLayer" / "python"
+
+
+@pytest.mark.skipif(not BUILT_LAYER.is_dir(), reason="no sam build output (make sam-build)")
+def test_the_built_layer_holds_the_pinned_versions() -> None:
+    # make test builds first; what Lambda runs is what the figures were measured with
+    built = {}
+    for info in BUILT_LAYER.glob("*.dist-info"):
+        name, version = info.name.removesuffix(".dist-info").rsplit("-", 1)
+        built[canonicalize_name(name)] = version
+    pinned = pins("3.12")  # the Lambda runtime
+    assert built, "the layer holds no packages"
+    for name, version in built.items():
+        assert name in pinned, f"the layer holds {name}, which constraints.txt does not pin"
+        assert version == pinned[name], f"layer {name}=={version}, constraints {pinned[name]}"
