@@ -203,7 +203,10 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
         )
         + (("--log", str(Path(out) / "sumo.log")) if sumo_log else ()),
     )
-    run(cfg, factory if controller == "cloud" else None)  # type: ignore[arg-type]
+    try:
+        run(cfg, factory if controller == "cloud" else None)  # type: ignore[arg-type]
+    except Exception as err:  # libsumo's TraCIException does not pickle back to the parent
+        raise RuntimeError(f"{out}: {type(err).__name__}: {err}") from None
     with (Path(out) / "cv.csv").open() as fh:
         rows = [r for r in csv.DictReader(fh) if r["finished"] == "1"]
     means = [statistics.fmean(float(r[k]) for r in rows) if rows else float("nan") for k in KEYS]
