@@ -148,6 +148,11 @@ Parameters:
     Default: 4.5
     MinValue: 0
     Description: YELLOW_STOP_DECEL, a vehicle that cannot stop at this rate drives on in the yellow (m/s2; 0 = green only).
+  RedKeepsStoppingDistance:
+    Type: String
+    Default: "true"
+    AllowedValues: ["true", "false"]
+    Description: RED_KEEPS_STOPPING_DISTANCE, a vehicle planned into a future green crosses S/(2 YELLOW_STOP_DECEL) after its onset, at speed (false = at the onset).
   MinTimeGapS:
     Type: Number
     Default: 1
@@ -288,6 +293,7 @@ Globals:
         OBSERVED_SPEED_ARRIVALS: !Ref ObservedSpeedArrivals
         OBSERVED_HEADWAYS: !Ref ObservedHeadways
         YELLOW_STOP_DECEL: !Ref YellowStopDecel
+        RED_KEEPS_STOPPING_DISTANCE: !Ref RedKeepsStoppingDistance
         MIN_TIME_GAP_S: !Ref MinTimeGapS
         LAUNCH_ACCEL: !Ref LaunchAccel
         LEAD_AT_LIMIT: !Ref LeadAtLimit

@@ -53,13 +53,18 @@ def test_a_vehicle_that_passes_anyway_is_free_and_fields() -> None:
 
 def test_case_ii_leader_slows_down_for_next_green() -> None:
     imap = four_way_map(length=600.0)
-    # side red for 40 s more: 480 m away needs 480/40 = 12 m/s, inside [11.18, S_max].
+    # side red for 40 s more: as eq 1 plans, 480 m away needs 480/40 = 12 m/s, inside
+    # [11.18, S_max]; keeping its stopping distance until the onset, it crosses S_max / 2b later
     s = spat(main=(SignalState.RED, 50.0), side=(SignalState.RED, 40.0))
-    plan = plan_intersection(s, imap, [bsm_on(imap, "S_0", 480.0, 13.0, "a")], PARAMS)
+    at_onset = PARAMS.model_copy(update={"red_keeps_stopping_distance": False})
+    plan = plan_intersection(s, imap, [bsm_on(imap, "S_0", 480.0, 13.0, "a")], at_onset)
     (adv,) = plan.advisories
     assert adv.status is SolverStatus.OPTIMAL
     assert plan.platoons[0].window == 1 and plan.platoons[0].restricted
     assert adv.speed == pytest.approx(480.0 / 40.0)
+    plan = plan_intersection(s, imap, [bsm_on(imap, "S_0", 480.0, 13.0, "a")], PARAMS)
+    lag = S_MAX / (2.0 * PARAMS.yellow_stop_decel)
+    assert plan.advisories[0].speed == pytest.approx(480.0 / (40.0 + lag))
 
 
 def test_slow_case_i_vehicle_is_advised_the_limit_only_where_it_would_miss() -> None:

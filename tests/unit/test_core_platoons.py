@@ -374,3 +374,21 @@ def test_branch_nodes_are_interior_and_increasing() -> None:
     with pytest.raises(ValueError, match="increasing"):
         Lane(lane_id="x", signal_group="main", polyline=pts,
              branches=(Branch(node=2, groups=("a",)), Branch(node=1, groups=("b",))))  # fmt: skip
+
+
+def test_a_red_approach_is_planned_to_cross_after_the_onset_at_its_stopping_distance() -> None:
+    # until the green comes on the driver keeps S^2 / 2b to the line, which it covers in S / 2b
+    wait = P.model_copy(update={"yellow_stop_decel": 4.5})
+    red = (GreenWindow(1, 30.0, 80.0),)
+    lp = plan_lane([100.0], [S_MAX], S_MAX, red, wait)
+    assert lp.targets == pytest.approx((30.0 + S_MAX / 9.0,))
+    at_onset = wait.model_copy(update={"red_keeps_stopping_distance": False})
+    assert plan_lane([100.0], [S_MAX], S_MAX, red, at_onset).targets == pytest.approx((30.0,))
+    # a standing queue's head reaches the line slowly: the lag is that of its arrival speed
+    head = plan_lane([2.0], [0.0], S_MAX, red, wait).targets[0]
+    assert head == pytest.approx(30.0 + math.sqrt(2.0 * wait.a_acc * 2.0) / 9.0)
+    # a running green has no onset to wait for
+    running = (GreenWindow(0, 0.0, 40.0),)
+    assert plan_lane([100.0], [S_MAX], S_MAX, running, wait).targets == pytest.approx(
+        (100.0 / S_MAX,)
+    )

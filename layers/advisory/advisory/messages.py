@@ -419,6 +419,10 @@ class AdvisoryParams(_Strict):
     # A vehicle that cannot stop at this deceleration when its green ends drives on in the
     # yellow: the current green's window 0 ends up to S / (2 b) later for it (0: green only).
     yellow_stop_decel: Annotated[float, Strict(), Field(ge=0.0, le=20.0)] = 4.5
+    # Until a future green's onset a driver keeps the distance in which it can still stop at
+    # yellow_stop_decel b (SUMO's Krauss driver brakes otherwise), so a vehicle planned into that
+    # green crosses S / (2 b) after the onset, at speed (false: at the onset, as eq 1 plans).
+    red_keeps_stopping_distance: bool = True
     # CTG target of eq 19 with the time gap the follower already keeps when that lies between
     # min_time_gap_s and T_g (min_time_gap_s >= time_gap_s: the paper's fixed T_g).
     min_time_gap_s: Annotated[float, Strict(), Field(gt=0.0, le=10.0)] = 1.0

@@ -2,7 +2,7 @@
 
 Lane planning, nearest vehicle first (every matched CV gets a window and a target arrival):
   e_j = eq 2 earliest arrival (cruise speed max(S_max, S_j) with observed_speed_arrivals),
-  a_j = max(e_j, a_{j-1} + discharge_headway_s, start of the window),
+  a_j = max(e_j, a_{j-1} + discharge_headway_s, start of the window + onset_lag),
 placed in the first window (never earlier than its predecessor's) whose deadline a_j still meets,
 i.e. eq 1 with the target arrival in place of the free-flow minimum. The deadline is the green's
 end, except in window 0: a vehicle arriving at speed v drives on in the yellow when it cannot
@@ -223,6 +223,17 @@ def plan_lane(
                     tuple(restricted), tuple(stages))  # fmt: skip
 
 
+def onset_lag(window: GreenWindow, arrival_speed: float, params: AdvisoryParams) -> float:
+    """How long after a future green's onset a vehicle arriving at ``arrival_speed`` can cross
+    (``red_keeps_stopping_distance``): until the light changes the driver keeps the distance in
+    which it can still stop at ``params.yellow_stop_decel`` b, v^2 / 2b, which it covers in
+    v / 2b (yellow_deadline's rule at the other end of the green). 0 for a running green."""
+    b = params.yellow_stop_decel
+    if window.start <= 0.0 or b <= 0.0 or not params.red_keeps_stopping_distance:
+        return 0.0
+    return arrival_speed / (2.0 * b)
+
+
 def _place(
     windows: Sequence[GreenWindow], w: int, earliest: float, va: float, params: AdvisoryParams
 ) -> tuple[int, float]:
@@ -230,7 +241,7 @@ def _place(
     (eq 1; the last window when none does), and that arrival."""
     last = len(windows) - 1
     while True:
-        a = max(earliest, windows[w].start)
+        a = max(earliest, windows[w].start + onset_lag(windows[w], va, params))
         if w == last or bool(passes_within_eq1(a, yellow_deadline(windows[w], va, params))):
             return w, a
         w += 1
