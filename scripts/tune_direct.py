@@ -37,15 +37,8 @@ from typing import Any
 import sumolib
 
 from advisory.follower import optimize_platoon
-from advisory.messages import (
-    BSM,
-    Advisory,
-    AdvisoryParams,
-    IntersectionMap,
-    PlanPhase,
-    SolverStatus,
-    SPaT,
-)
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, Advisory, AdvisoryParams, PlanPhase, SolverStatus, SPaT
 from advisory.planner import plan_intersection
 from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
 from cvadvisory.sumo.driver import run

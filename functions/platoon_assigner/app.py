@@ -62,7 +62,8 @@ from aws_lambda_powertools.utilities.data_classes.kinesis_stream_event import Ki
 from aws_lambda_powertools.utilities.typing import LambdaContext
 from pydantic import ValidationError
 
-from advisory.messages import IntersectionMap, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import SPaT
 from advisory.planner import LateTickError, plan_intersection
 from advisory.tiles import tiles_for_map
 from advisory_cloud.admission import SUPERSEDE_WINDOW_S, ArrivalWindow, admit, already_assigned

@@ -24,17 +24,8 @@ from advisory.follower import (
     solve_hard_cvxopt,
     solve_soft_cvxopt,
 )
-from advisory.messages import (
-    BSM,
-    AdvisoryParams,
-    Approach,
-    IntersectionMap,
-    Lane,
-    MovementState,
-    PlanPhase,
-    SignalState,
-    SPaT,
-)
+from advisory.intersection_map import Approach, IntersectionMap, Lane
+from advisory.messages import BSM, AdvisoryParams, MovementState, PlanPhase, SignalState, SPaT
 from advisory.planner import plan_intersection, prepare_map
 
 from .stats import Target, percentile

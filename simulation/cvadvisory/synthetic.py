@@ -17,12 +17,10 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from advisory.intersection_map import Approach, IntersectionMap, Lane
 from advisory.messages import (
     BSM,
     AdvisoryParams,
-    Approach,
-    IntersectionMap,
-    Lane,
     MovementState,
     PlanPhase,
     PlatoonTask,

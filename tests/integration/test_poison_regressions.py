@@ -8,7 +8,8 @@ from typing import Any
 import pytest
 from conftest import ASSIGNER, OPTIMIZER, Cloud, fx, metric_total, read_event
 
-from advisory.messages import MAX_EPOCH_S, PlatoonTask
+from advisory.limits import MAX_EPOCH_S
+from advisory.messages import PlatoonTask
 from advisory.tiles import tiles_for_map
 from advisory_cloud.models import bsm_to_item, intersection_to_item
 from cvadvisory.cloud.client import CloudClient

@@ -5,8 +5,9 @@ from __future__ import annotations
 import pytest
 from test_core_support import bsm_on, four_way_map
 
+from advisory.intersection_map import Approach, IntersectionMap, Lane
 from advisory.mapmatch import PreparedMap, match_vehicles
-from advisory.messages import BSM, AdvisoryParams, Approach, IntersectionMap, Lane
+from advisory.messages import BSM, AdvisoryParams
 
 # Hand-worked numbers below assume a 1 s MPC step and no green release.
 P = AdvisoryParams(dt_s=1.0, green_release_s=0.0, platoon_split_headway_s=4.0)

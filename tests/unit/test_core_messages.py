@@ -8,15 +8,8 @@ import pytest
 from pydantic import ValidationError
 from test_core_support import four_way_map, plan, spat
 
-from advisory.messages import (
-    BSM,
-    Advisory,
-    IntersectionMap,
-    MovementState,
-    PlatoonTask,
-    SignalState,
-    SPaT,
-)
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, Advisory, MovementState, PlatoonTask, SignalState, SPaT
 
 GOOD_BSM: dict[str, Any] = {
     "vehicle_id": "v",

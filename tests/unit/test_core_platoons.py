@@ -7,17 +7,9 @@ import math
 import pytest
 from test_core_support import S_MAX, bsm_on, four_way_map, spat
 
+from advisory.intersection_map import Branch, IntersectionMap, Lane
 from advisory.mapmatch import MatchedVehicle
-from advisory.messages import (
-    AdvisoryParams,
-    Branch,
-    IntersectionMap,
-    Lane,
-    MovementEvent,
-    MovementState,
-    SignalState,
-    SPaT,
-)
+from advisory.messages import AdvisoryParams, MovementEvent, MovementState, SignalState, SPaT
 from advisory.planner import plan_intersection
 from advisory.platoons import follow_headways, form_platoons, plan_lane
 from advisory.windows import GreenWindow, green_windows, union_windows

@@ -4,16 +4,8 @@ from __future__ import annotations
 
 import math
 
-from advisory.messages import (
-    BSM,
-    Approach,
-    IntersectionMap,
-    Lane,
-    MovementState,
-    PlanPhase,
-    SignalState,
-    SPaT,
-)
+from advisory.intersection_map import Approach, IntersectionMap, Lane
+from advisory.messages import BSM, MovementState, PlanPhase, SignalState, SPaT
 
 S_MAX = 15.646  # 35 mph
 APPROACH_LEN = 300.0

@@ -10,7 +10,8 @@ from pathlib import Path
 
 import pytest
 
-from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, Role, SolverStatus, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, Advisory, PlanPhase, Role, SolverStatus, SPaT
 from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
 from cvadvisory.sumo.driver import run
 from cvadvisory.sumo.runconfig import RunConfig

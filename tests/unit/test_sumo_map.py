@@ -11,8 +11,9 @@ from pathlib import Path
 import pytest
 import sumolib
 
+from advisory.intersection_map import Approach, IntersectionMap, Lane
 from advisory.mapmatch import PreparedMap, match_vehicles
-from advisory.messages import BSM, AdvisoryParams, Approach, IntersectionMap, Lane
+from advisory.messages import BSM, AdvisoryParams
 from advisory_cloud.models import intersection_to_item, item_to_intersection
 from cvadvisory.sumo.intersections import ProgramPhase, plan_from_phases
 from cvadvisory.sumo.maps import (

@@ -9,13 +9,8 @@ import libsumo
 import pytest
 from pydantic import ValidationError
 
-from advisory.messages import (
-    MAX_MOVEMENT_EVENTS,
-    MovementEvent,
-    MovementState,
-    SignalState,
-    SPaT,
-)
+from advisory.limits import MAX_MOVEMENT_EVENTS
+from advisory.messages import MovementEvent, MovementState, SignalState, SPaT
 from cvadvisory.sumo.intersections import ProgramPhase, link_class, plan_from_phases
 from cvadvisory.sumo.maps import maps_from_net
 from cvadvisory.sumo.programs import read_programs

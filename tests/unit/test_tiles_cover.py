@@ -10,7 +10,8 @@ import pytest
 from hypothesis import assume, given, settings
 from hypothesis import strategies as st
 
-from advisory.messages import MAX_LANE_LENGTH_M, Approach, IntersectionMap, Lane
+from advisory.intersection_map import Approach, IntersectionMap, Lane
+from advisory.limits import MAX_LANE_LENGTH_M
 from advisory.tiles import MAX_MAP_TILES, tile_key, tiles_for_map
 
 coord = st.floats(-1000.0, 1000.0, allow_nan=False)

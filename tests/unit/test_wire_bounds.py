@@ -13,7 +13,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from pydantic import BaseModel, ValidationError
 
-from advisory.messages import BSM, Advisory, IntersectionMap, PlatoonTask, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, Advisory, PlatoonTask, SPaT
 from advisory_cloud.models import (
     advisory_written_at,
     item_distances,

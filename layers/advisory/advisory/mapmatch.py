@@ -31,7 +31,8 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from .messages import BSM, AdvisoryParams, IntersectionMap
+from .intersection_map import IntersectionMap
+from .messages import BSM, AdvisoryParams
 
 # Projections within this distance of the stop line still count as before it (float noise).
 _STOP_EPS_M = 1e-6

@@ -1,54 +1,44 @@
-"""Wire messages of the speed advisory: BSM, SPaT, intersection MAP, Advisory, platoon task.
+"""Wire messages of the speed advisory: BSM, SPaT, Advisory, platoon task (MAP: intersection_map).
 
 SI units inside (m, s, m/s, m/s^2); headings in degrees clockwise from north (J2735 and SUMO
 agree on that). Times are absolute epoch seconds on the clock of the message sender. Every model
 is strict: wrong types, NaN/inf, negative speeds or lengths and unknown signal groups raise
-``pydantic.ValidationError``, whose ``loc`` names the offending field.
-
-Every number and collection a message can carry is bounded (the ``MAX_*`` constants below), so a
-schema-valid message never overflows arithmetic, a DynamoDB number (38 digits) or the history
-table's sort key, and the work it causes stays bounded. The bounds are generous next to any real
-value: J2735 ranges where J2735 has one (speed, lane and signal group counts), else physics or
-the design (an advisory is planned over seconds, an approach over hundreds of metres).
+``pydantic.ValidationError``, whose ``loc`` names the offending field. Every number and
+collection a message can carry is bounded by the ``MAX_*`` constants of ``limits``.
 """
 
 from __future__ import annotations
 
-import itertools
-import math
 from enum import StrEnum
 from typing import Annotated, Self
 
-from pydantic import BaseModel, ConfigDict, Field, Strict, model_validator
+from pydantic import Field, Strict, model_validator
+
+from ._model import _Strict
+from .limits import (
+    MAX_ACCEL_MPS2,
+    MAX_COORD_M,
+    MAX_EPOCH_S,
+    MAX_GREEN_WINDOWS,
+    MAX_HORIZON_S,
+    MAX_ID_CHARS,
+    MAX_LANE_LENGTH_M,
+    MAX_MOVEMENT_EVENTS,
+    MAX_PHASE_S,
+    MAX_PLAN_PHASES,
+    MAX_PLATOON_ID_CHARS,
+    MAX_PLATOON_SIZE,
+    MAX_SIGNAL_GROUPS,
+    MAX_SPEED_LIMIT_MPS,
+    MAX_SPEED_MPS,
+    MAX_TICK,
+    MAX_VALIDITY_S,
+    MAX_VEHICLE_LENGTH_M,
+    tick_of,
+)
 
 # Stop-line tolerance for SPaT end times that lie a hair before the message timestamp.
 _CLOCK_EPS_S = 1e-3
-
-MAX_EPOCH_S = 4_102_444_800.0  # 2100-01-01T00:00:00Z: ticks (epoch ms) keep 13 digits
-MAX_ID_CHARS = 128
-MAX_PLATOON_ID_CHARS = 2 * MAX_ID_CHARS + 32  # "<signal>:<lane>:<tick>:<n>"
-MAX_COORD_M = 1e7  # |x|, |y| in the local metric frame
-MAX_SPEED_MPS = 163.8  # J2735 Speed: 0.02 m/s units, 8190 the largest value
-MAX_SPEED_LIMIT_MPS = 70.0
-MAX_ACCEL_MPS2 = 100.0  # 10 g: beyond any road vehicle
-MAX_VEHICLE_LENGTH_M = 30.0
-MAX_LANE_LENGTH_M = 10_000.0  # one approach lane, stop line included
-MAX_POLYLINE_POINTS = 2048
-MAX_LANES = 255  # J2735 LaneID: lanes of one intersection (so approaches too)
-MAX_SIGNAL_GROUPS = 255  # J2735 SignalGroupID
-MAX_PLAN_PHASES = 64
-MAX_PHASE_S = 86_400.0  # one interval of a timing plan
-MAX_HORIZON_S = 60.0  # an advisory's ramp (the MPC step dt)
-MAX_VALIDITY_S = 600.0  # valid_until - issued_at of an advisory
-MAX_PLATOON_SIZE = 256  # leader included: the follower QP has up to 255 variables
-MAX_GREEN_WINDOWS = 16
-
-
-def tick_of(timestamp: float) -> int:
-    return round(timestamp * 1000.0)
-
-
-MAX_TICK = tick_of(MAX_EPOCH_S)
 
 # Scalars are strict (no "5" -> 5.0, no bool -> number); containers stay lax so that JSON
 # arrays validate into tuples and enum values into enums. allow_inf_nan=False on every model
@@ -74,10 +64,6 @@ VehicleLength = Annotated[float, Strict(), Field(gt=0.0, le=MAX_VEHICLE_LENGTH_M
 Tick = Annotated[int, Strict(), Field(ge=0, le=MAX_TICK)]
 
 
-class _Strict(BaseModel):
-    model_config = ConfigDict(frozen=True, extra="forbid", allow_inf_nan=False)
-
-
 class BSM(_Strict):
     """Basic safety message (J2735 part I subset) in a local metric frame."""
 
@@ -95,10 +81,6 @@ class SignalState(StrEnum):
     GREEN = "G"
     YELLOW = "Y"
     RED = "R"
-
-
-# Longest MovementEventList a SPaT may carry per group (a few cycles of a busy program).
-MAX_MOVEMENT_EVENTS = 32
 
 
 class MovementEvent(_Strict):
@@ -219,105 +201,6 @@ class SPaT(_Strict):
     @property
     def cycle_s(self) -> float:
         return sum(p.green_s + p.yellow_s + p.all_red_s for p in self.plan)
-
-
-class Branch(_Strict):
-    """Where another lane branches off this one (the road widens into a turn bay).
-
-    node: the polyline node where the branch begins; groups: the branch's signal groups. A
-    vehicle upstream of the node may still change into the branch (a BSM does not tell its
-    movement), so it may be planned on the union with these greens; past the node it has
-    chosen.
-    """
-
-    node: Annotated[int, Strict()]
-    groups: tuple[Id, ...] = Field(min_length=1, max_length=MAX_SIGNAL_GROUPS)
-
-
-class Lane(_Strict):
-    """Approach lane: centre line (x, y) in travel order, its last point on the stop line.
-
-    speed_limit: this lane's own limit where it differs from its approach's (None: the
-    approach's), as a J2735 MAP carries per-lane speed limits.
-    merge_nodes: indices of interior polyline nodes where the lane leaves a junction that
-    other traffic crosses or joins (J2735 NodeAttributeXY ``mergePoint``); the polyline's first
-    node is always taken as an entry.
-    movement_groups: the signal groups of the lane's other connections (J2735 connectsTo
-    signalGroup) where they differ from ``signal_group``, such as a right turn that is never
-    red beside a signalised through movement. The cloud does not know which movement a vehicle
-    will take, so the lane is planned on the union of their greens.
-    branches: the lanes that branch off this one before its stop line (``Branch``).
-    """
-
-    lane_id: Id
-    signal_group: Id
-    polyline: tuple[tuple[Coord, Coord], ...] = Field(min_length=2, max_length=MAX_POLYLINE_POINTS)
-    width: Annotated[float, Strict(), Field(gt=0.0, le=10.0)] = 3.2
-    speed_limit: Annotated[float, Strict(), Field(gt=0.0, le=70.0)] | None = None
-    merge_nodes: tuple[Annotated[int, Strict()], ...] = Field(
-        default=(), max_length=MAX_POLYLINE_POINTS
-    )
-    movement_groups: tuple[Id, ...] = Field(default=(), max_length=MAX_SIGNAL_GROUPS)
-    branches: tuple[Branch, ...] = Field(default=(), max_length=MAX_POLYLINE_POINTS)
-
-    @model_validator(mode="after")
-    def _non_degenerate(self) -> Self:
-        inner = len(self.polyline) - 1
-        if any(not 0 < b.node < inner for b in self.branches):
-            raise ValueError(f"branch nodes must be interior polyline nodes (1..{inner - 1})")
-        if any(a.node >= b.node for a, b in itertools.pairwise(self.branches)):
-            raise ValueError("branch nodes must be strictly increasing")
-        if any(not 0 < i < inner for i in self.merge_nodes):
-            raise ValueError(f"merge_nodes must be interior polyline nodes (1..{inner - 1})")
-        if any(a >= b for a, b in itertools.pairwise(self.merge_nodes)):
-            raise ValueError("merge_nodes must be strictly increasing")
-        length = sum(
-            math.dist(a, b) for a, b in zip(self.polyline, self.polyline[1:], strict=False)
-        )
-        if length <= 0.0:
-            raise ValueError("polyline has zero length")
-        if length > MAX_LANE_LENGTH_M:
-            raise ValueError(f"polyline is {length:.6g} m long, more than {MAX_LANE_LENGTH_M} m")
-        return self
-
-
-class Approach(_Strict):
-    approach_id: Id
-    speed_limit: SpeedLimit
-    lanes: tuple[Lane, ...] = Field(min_length=1, max_length=MAX_LANES)
-
-
-class IntersectionMap(_Strict):
-    """J2735 MAP subset for one signalised intersection."""
-
-    signal_id: Id
-    approaches: tuple[Approach, ...] = Field(min_length=1, max_length=MAX_LANES)
-
-    @model_validator(mode="after")
-    def _distinct_lanes(self) -> Self:
-        ids = [lane.lane_id for a in self.approaches for lane in a.lanes]
-        if len(ids) > MAX_LANES:
-            raise ValueError(f"{len(ids)} lanes, more than {MAX_LANES}")
-        if len(set(ids)) != len(ids):
-            repeated = sorted({i for i in ids if ids.count(i) > 1})
-            raise ValueError(f"lane ids {repeated[:5]} repeat")
-        return self
-
-    @property
-    def signal_groups(self) -> set[str]:
-        return {
-            g for a in self.approaches for lane in a.lanes
-            for g in (lane.signal_group, *lane.movement_groups,
-                      *(g for b in lane.branches for g in b.groups))
-        }  # fmt: skip
-
-    def check_spat(self, spat: SPaT) -> None:
-        """Raise ValueError when the SPaT does not belong to this MAP or lacks a lane's group."""
-        if spat.signal_id != self.signal_id:
-            raise ValueError(f"signal_id {spat.signal_id!r} is not {self.signal_id!r}")
-        missing = self.signal_groups - set(spat.movements)
-        if missing:
-            raise ValueError(f"movements lack signal groups {sorted(missing)} of the MAP")
 
 
 class Role(StrEnum):

@@ -27,19 +27,19 @@ from collections import OrderedDict
 from collections.abc import Sequence
 from dataclasses import dataclass, replace
 
+from .intersection_map import IntersectionMap
 from .leader import case_ii_speed, leader_speed
+from .limits import tick_of
 from .mapmatch import MatchedVehicle, PreparedMap
 from .messages import (
     BSM,
     Advisory,
     AdvisoryParams,
-    IntersectionMap,
     PlatoonTask,
     Role,
     SolverStatus,
     SPaT,
     VehicleState,
-    tick_of,
 )
 from .platoons import Platoon, Upstream, form_platoons
 from .windows import GreenWindow, green_windows, union_windows

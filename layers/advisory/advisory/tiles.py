@@ -9,7 +9,7 @@ from __future__ import annotations
 import itertools
 import math
 
-from .messages import IntersectionMap
+from .intersection_map import IntersectionMap
 
 # More tiles than this for one MAP is a corrupt MAP or a tile size far too small for it: every
 # tile costs the assigner a Query per tick.

@@ -28,7 +28,8 @@ from typing import Any
 
 from pydantic import TypeAdapter
 
-from advisory.messages import BSM, Advisory, Approach, IntersectionMap, PlanPhase
+from advisory.intersection_map import Approach, IntersectionMap
+from advisory.messages import BSM, Advisory, PlanPhase
 from advisory.tiles import tile_key
 
 AttributeValue = dict[str, Any]

@@ -18,7 +18,8 @@ from typing import TYPE_CHECKING, Any, cast
 import boto3
 from botocore.config import Config
 
-from advisory.messages import Advisory, IntersectionMap, PlanPhase
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import Advisory, PlanPhase
 
 from .batch import Put, batch_put
 from .models import (

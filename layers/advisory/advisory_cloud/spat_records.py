@@ -14,7 +14,8 @@ from aws_lambda_powertools.utilities.parser.models import (
 )
 from pydantic import Json, ValidationError
 
-from advisory.messages import IntersectionMap, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import SPaT
 
 from .admission import ArrivalWindow, admit, superseded_by
 

@@ -10,7 +10,8 @@ from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Generic, Protocol, TypeVar
 
-from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, Advisory, PlanPhase, SPaT
 from advisory_cloud.models import DEFAULT_TRAJECTORY_BUCKET_S
 
 T = TypeVar("T")

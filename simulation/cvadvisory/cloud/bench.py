@@ -17,7 +17,8 @@ from collections import Counter
 from dataclasses import dataclass
 from pathlib import Path
 
-from advisory.messages import BSM, IntersectionMap, PlanPhase, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, PlanPhase, SPaT
 
 from ..stats import Target, percentile
 from ..synthetic import SPACING_M, cross_map, platoon_bsms, red_main_spat, two_phase_plan

@@ -22,7 +22,8 @@ import boto3
 from botocore.config import Config
 from botocore.credentials import Credentials
 
-from advisory.messages import BSM, Advisory, IntersectionMap, PlanPhase, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, Advisory, PlanPhase, SPaT
 from advisory_cloud.models import (
     completion_sort_key,
     intersection_to_item,

@@ -28,7 +28,8 @@ from pathlib import Path
 from types import FrameType
 from typing import Any
 
-from advisory.messages import IntersectionMap, PlanPhase
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import PlanPhase
 
 from .client import CloudClient
 from .localcloud import LocalCloud, local_parameters, parse_parameters

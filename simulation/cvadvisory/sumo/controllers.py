@@ -33,7 +33,8 @@ from typing import Any, TypeVar
 import traci.constants as tc
 from botocore.exceptions import BotoCoreError, ClientError
 
-from advisory.messages import Advisory, IntersectionMap, SolverStatus
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import Advisory, SolverStatus
 
 from ..cloud.api import CloudSession, TickTiming
 from .maps import approach_length

@@ -27,7 +27,7 @@ from typing import Any
 import sumolib
 import traci.constants as tc
 
-from advisory.messages import IntersectionMap
+from advisory.intersection_map import IntersectionMap
 
 from ..cloud.api import CloudSession
 from .controllers import SIGNAL_FIELDS, TICK_FIELDS, CloudAdvisor

@@ -44,7 +44,7 @@ from pathlib import Path
 
 import sumolib
 
-from advisory.messages import Approach, Branch, IntersectionMap, Lane
+from advisory.intersection_map import Approach, Branch, IntersectionMap, Lane
 
 from .intersections import link_class
 from .netlinks import (

@@ -14,7 +14,7 @@ from pathlib import Path
 
 import sumolib
 
-from advisory.messages import IntersectionMap
+from advisory.intersection_map import IntersectionMap
 
 from .controllers import MPH
 from .maps import DEFAULT_RANGE_M, PathInfo, branch_points, maps_for_programs

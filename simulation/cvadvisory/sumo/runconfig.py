@@ -10,7 +10,7 @@ from typing import Any, Literal
 
 import sumolib
 
-from advisory.messages import IntersectionMap
+from advisory.intersection_map import IntersectionMap
 
 from ..cloud.api import CloudSession
 from .controllers import glosa_options

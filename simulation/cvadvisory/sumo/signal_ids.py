@@ -13,7 +13,8 @@ from pathlib import Path
 import sumolib
 from pydantic import TypeAdapter, ValidationError
 
-from advisory.messages import MAX_ID_CHARS, Id
+from advisory.limits import MAX_ID_CHARS
+from advisory.messages import Id
 
 from .intersections import ProgramPhase, green_links
 from .scenario import Scenario

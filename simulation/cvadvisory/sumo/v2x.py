@@ -10,15 +10,8 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, replace
 
-from advisory.messages import (
-    BSM,
-    MAX_MOVEMENT_EVENTS,
-    MovementEvent,
-    MovementState,
-    PlanPhase,
-    SignalState,
-    SPaT,
-)
+from advisory.limits import MAX_MOVEMENT_EVENTS
+from advisory.messages import BSM, MovementEvent, MovementState, PlanPhase, SignalState, SPaT
 
 from .intersections import ProgramPhase, green_links, link_class, plan_from_phases
 

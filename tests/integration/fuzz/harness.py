@@ -18,7 +18,8 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
-from advisory.messages import BSM, Advisory, IntersectionMap, SPaT
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, Advisory, SPaT
 from advisory_cloud.models import Item, bsm_to_item, item_to_advisory, location_keys
 from advisory_cloud.trajectories import put_trajectories
 from cvadvisory.cloud.lambda_runtime import LambdaContext

@@ -48,11 +48,8 @@ from harness import (
 from payloads import broken_data, dumps, mutate
 from pydantic import ValidationError
 
-from advisory.messages import (
-    BSM,
-    IntersectionMap,
-    SPaT,
-)
+from advisory.intersection_map import IntersectionMap
+from advisory.messages import BSM, SPaT
 from advisory.planner import FUTURE_TOLERANCE_S, IntersectionPlan, LateTickError, plan_intersection
 from advisory_cloud.admission import SUPERSEDE_WINDOW_S
 from advisory_cloud.models import item_to_advisory

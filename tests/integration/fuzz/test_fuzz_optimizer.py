@@ -31,14 +31,8 @@ from pydantic import ValidationError
 
 from advisory.follower import optimize_platoon
 from advisory.leader import leader_speed
-from advisory.messages import (
-    MAX_EPOCH_S,
-    MAX_PLATOON_SIZE,
-    AdvisoryParams,
-    PlatoonTask,
-    VehicleState,
-    tick_of,
-)
+from advisory.limits import MAX_EPOCH_S, MAX_PLATOON_SIZE, tick_of
+from advisory.messages import AdvisoryParams, PlatoonTask, VehicleState
 from advisory_cloud.models import completion_sort_key, item_to_advisory
 
 SEED = int(os.environ.get("FUZZ_SEED", "20260101"))
