@@ -16,14 +16,10 @@ from advisory.messages import AdvisoryParams
 from advisory_cloud.models import DEFAULT_TRAJECTORY_BUCKET_S
 from advisory_cloud.naming import stream_name
 from advisory_cloud.settings import Settings, tunable_env, tunable_parameter
+from cvadvisory.cloud.cfn import TemplateError, load_template
 from cvadvisory.cloud.stacks import deploy_stacks
-from cvadvisory.cloud.template import (
-    CONTRACT_OUTPUTS,
-    TemplateError,
-    load_template,
-    materialize,
-    resource_names,
-)
+from cvadvisory.cloud.template import materialize
+from cvadvisory.cloud.template_specs import CONTRACT_OUTPUTS, resource_names
 
 TEMPLATE = ROOT / "template.yaml"
 SIGNAL_TEMPLATE = ROOT / "signal.yaml"

@@ -55,7 +55,7 @@ log = logging.getLogger(__name__)
 
 
 class EsmLike(Protocol):
-    """What the emulator needs of a mapping of template.yaml (template.EsmSpec)."""
+    """What the emulator needs of a mapping of template.yaml (specs.EsmSpec)."""
 
     @property
     def stream_name(self) -> str: ...

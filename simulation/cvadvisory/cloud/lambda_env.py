@@ -40,7 +40,7 @@ class EventInvokeLike(Protocol):
 
 
 class FunctionLike(Protocol):
-    """What the runtime needs of a function of template.yaml (template.FunctionSpec)."""
+    """What the runtime needs of a function of template.yaml (specs.FunctionSpec)."""
 
     @property
     def name(self) -> str: ...

@@ -1,6 +1,6 @@
 """What the local runtime and the Kinesis mapping emulator need of a template's functions and
-event source mappings (template.materialize builds them; esm.py / lambda_runtime.py read them
-through their own Protocols)."""
+event source mappings (template_specs.py builds them for template.materialize; esm.py /
+lambda_runtime.py read them through their own Protocols)."""
 
 from __future__ import annotations
 

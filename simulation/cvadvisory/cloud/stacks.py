@@ -20,7 +20,9 @@ from advisory_cloud.naming import encode_signal_id, signal_stack_name, stream_na
 
 from .api import ResourceNames
 from .cfn import TemplateError, load_template
-from .template import DeployedStack, FunctionSpec, materialize, resource_names
+from .specs import FunctionSpec
+from .template import DeployedStack, materialize
+from .template_specs import resource_names
 
 REPO_ROOT = Path(__file__).resolve().parents[3]
 DEFAULT_TEMPLATE = REPO_ROOT / "template.yaml"

@@ -1,10 +1,11 @@
-"""A template -> real resources on moto (or any boto3 endpoint), and the functions' specs.
+"""A template -> real resources on moto (or any boto3 endpoint), described as a DeployedStack.
 
 The templates are the single source of truth: the local and in-process clouds create their
 tables, streams and queues from template.yaml and signal.yaml and build their Lambda runtime and
 Kinesis mapping emulator from :class:`FunctionSpec` / :class:`MappingSpec`, so nothing restates
-a schema by hand. Parsing and intrinsics live in ``cfn.py``, resource creation in ``creator.py``;
-several stacks of one session are combined by ``stacks.py``.
+a schema by hand. Parsing and intrinsics live in ``cfn.py``, resource creation in ``creator.py``,
+the reading of specs and stack outputs in ``template_specs.py``; several stacks of one session
+are combined by ``stacks.py``.
 
 Resource types: AWS::DynamoDB::Table, AWS::Kinesis::Stream, AWS::Kinesis::StreamConsumer,
 AWS::SQS::Queue, AWS::IAM::Role, AWS::IAM::ManagedPolicy, AWS::IAM::Policy, AWS::Logs::LogGroup,
@@ -28,34 +29,11 @@ from typing import Any
 
 import boto3
 
-from advisory_cloud.naming import stream_name, stream_of_arn
-
 from .api import ResourceNames
-from .cfn import (
-    Resolver,
-    TemplateError,
-    Unresolved,
-    bool_prop,
-    deep_merge,
-    load_template,
-    scalar_str,
-)
+from .cfn import Resolver, TemplateError, Unresolved, deep_merge, scalar_str
 from .creator import Creator, iam_name
-from .specs import DescribedResource, EsmSpec, EventInvokeSpec, FunctionSpec, MappingSpec
-
-__all__ = [
-    "CONTRACT_OUTPUTS",
-    "DeployedStack",
-    "DescribedResource",
-    "EsmSpec",
-    "EventInvokeSpec",
-    "FunctionSpec",
-    "MappingSpec",
-    "TemplateError",
-    "load_template",
-    "materialize",
-    "resource_names",
-]
+from .specs import DescribedResource, FunctionSpec, MappingSpec
+from .template_specs import esm_spec, function_spec, resource_names
 
 
 @dataclass(frozen=True)
@@ -189,7 +167,7 @@ def materialize(
         if res["Type"] != "AWS::Serverless::Function":
             continue
         props = r.resolve(deep_merge(globals_fn, res.get("Properties") or {}))
-        functions[lid] = _function_spec(lid, r.refs[lid], props, template_dir, creator)
+        functions[lid] = function_spec(lid, r.refs[lid], props, template_dir, creator.queue_url)
 
     outputs: dict[str, str] = {}
     own_exports: dict[str, str] = {}
@@ -216,7 +194,9 @@ def materialize(
         physical_ids=dict(r.refs),
         exports=own_exports,
         mappings=tuple(
-            MappingSpec(lid, str(p["FunctionName"]), _esm_spec(lid, p, creator, r.refs[lid]))
+            MappingSpec(
+                lid, str(p["FunctionName"]), esm_spec(lid, p, creator.queue_url, r.refs[lid])
+            )
             for lid, p in mappings
         ),
         described=described,
@@ -292,124 +272,3 @@ def _create(
             r.attrs[(lid, "Arn")] = f"arn:aws:iam::{account()}:{kind}/{name}"
     elif rtype == _POOL_ROLES:  # moto has no SetIdentityPoolRoles; the Ref is the pool's id
         r.refs[lid] = str(props["IdentityPoolId"])
-
-
-def _on_failure_url(lid: str, dest: Mapping[str, Any] | None, creator: Creator) -> str | None:
-    arn = ((dest or {}).get("OnFailure") or {}).get("Destination")
-    if arn is None:
-        return None
-    try:
-        return creator.queue_url(str(arn))
-    except ValueError as err:
-        raise TemplateError(f"{lid}: on-failure destination: {err}") from err
-
-
-def _esm_spec(lid: str, p: Mapping[str, Any], creator: Creator, uuid_: str = "") -> EsmSpec:
-    arn = str(p["EventSourceArn"])
-    try:
-        name = stream_of_arn(arn)
-    except ValueError as err:
-        raise TemplateError(f"{lid}: only Kinesis event sources are emulated ({err})") from err
-    consumer = arn if "/consumer/" in arn else None  # a mapping on an enhanced fan-out consumer
-    return EsmSpec(
-        stream_name=name,
-        stream_arn=arn.split("/consumer/")[0],
-        consumer_arn=consumer,
-        batch_size=int(p.get("BatchSize", 100)),
-        max_batching_window_s=int(p.get("MaximumBatchingWindowInSeconds", 0)),
-        starting_position=str(p.get("StartingPosition", "LATEST")),
-        report_batch_item_failures="ReportBatchItemFailures"
-        in (p.get("FunctionResponseTypes") or []),
-        bisect_on_error=bool_prop(p.get("BisectBatchOnFunctionError"), False),
-        max_retry_attempts=int(p.get("MaximumRetryAttempts", -1)),
-        max_record_age_s=int(p.get("MaximumRecordAgeInSeconds", -1)),
-        on_failure_queue_url=_on_failure_url(lid, p.get("DestinationConfig"), creator),
-        enabled=bool_prop(p.get("Enabled"), True),
-        uuid=uuid_,
-    )
-
-
-def _function_spec(
-    lid: str, name: str, props: Mapping[str, Any], template_dir: Path, creator: Creator
-) -> FunctionSpec:
-    if props.get("Events"):
-        raise TemplateError(
-            f"{lid}: SAM Events are not emulated; declare AWS::Lambda::EventSourceMapping"
-        )
-    eic = props.get("EventInvokeConfig")
-    event_invoke = (
-        EventInvokeSpec(
-            max_retry_attempts=int(eic.get("MaximumRetryAttempts", 2)),
-            max_event_age_s=int(eic.get("MaximumEventAgeInSeconds", 21600)),
-            on_failure_queue_url=_on_failure_url(lid, eic.get("DestinationConfig"), creator),
-        )
-        if eic
-        else None
-    )
-    env = (props.get("Environment") or {}).get("Variables") or {}
-    code_uri = props.get("CodeUri")
-    if not isinstance(code_uri, str):
-        raise TemplateError(f"{lid}: only a local CodeUri directory is supported")
-    reserved = props.get("ReservedConcurrentExecutions")
-    return FunctionSpec(
-        logical_id=lid,
-        name=name,
-        handler=str(props["Handler"]),
-        code_dir=(template_dir / code_uri).resolve(),
-        runtime=str(props.get("Runtime", "")),
-        timeout_s=int(props.get("Timeout", 3)),
-        memory_mb=int(props.get("MemorySize", 128)),
-        reserved_concurrency=None if reserved is None else int(reserved),
-        environment={k: scalar_str(v) for k, v in env.items()},
-        event_invoke_config=event_invoke,
-        kinesis_sources=(),
-        layers=tuple(str(x) for x in props.get("Layers") or ()),
-    )
-
-
-# --- the driver's view ------------------------------------------------------------------------
-
-# Core stack outputs the driver reads (docs/ARCHITECTURE.md): their names are a contract.
-CONTRACT_OUTPUTS = (
-    "TrajectoryTableName", "AdvisoryTableName", "SignalHistoryTableName", "IntersectionTableName",
-    "PlatoonAssignerName", "PlatoonOptimizerName", "SpatFailureQueueUrl",
-    "OptimizerFailureQueueUrl", "TileSizeM", "TrajectoryBucketS", "SpatStreamPrefix",
-    "VehicleIdentityPoolId", "VehicleLoginProvider", "VehicleRoleArn", "EnrollmentRoleArn",
-)  # fmt: skip
-# Signal stack outputs the driver reads.
-SIGNAL_CONTRACT_OUTPUTS = ("StreamName", "ControllerRoleArn")
-
-
-def resource_names(
-    outputs: Mapping[str, str],
-    signal_ids: tuple[str, ...] = (),
-    controller_roles: Mapping[str, str] | None = None,
-) -> ResourceNames:
-    """The driver's view of a core stack and the signals it serves (stream names from the
-    ``SpatStreamPrefix`` output, naming.stream_name; ``controller_roles``: signal id ->
-    ControllerRoleArn of its signal stack)."""
-    missing = sorted(set(CONTRACT_OUTPUTS) - set(outputs))
-    if missing:
-        raise TemplateError(f"stack outputs lack {missing}")
-    prefix = outputs["SpatStreamPrefix"]
-    return ResourceNames(
-        trajectory_table=outputs["TrajectoryTableName"],
-        advisory_table=outputs["AdvisoryTableName"],
-        history_table=outputs["SignalHistoryTableName"],
-        intersection_table=outputs["IntersectionTableName"],
-        assigner_function=outputs["PlatoonAssignerName"],
-        optimizer_function=outputs["PlatoonOptimizerName"],
-        spat_failure_queue_url=outputs["SpatFailureQueueUrl"],
-        optimizer_failure_queue_url=outputs["OptimizerFailureQueueUrl"],
-        tile_size_m=float(outputs["TileSizeM"]),
-        signal_streams={sid: stream_name(prefix, sid) for sid in signal_ids},
-        trajectory_bucket_s=float(outputs["TrajectoryBucketS"]),
-        spat_stream_prefix=prefix,
-        vehicle_identity_pool=outputs["VehicleIdentityPoolId"],
-        vehicle_login_provider=outputs["VehicleLoginProvider"],
-        vehicle_role_arn=outputs["VehicleRoleArn"],
-        enrollment_role_arn=outputs["EnrollmentRoleArn"],
-        signal_controller_roles={
-            sid: role for sid, role in (controller_roles or {}).items() if sid in signal_ids
-        },
-    )

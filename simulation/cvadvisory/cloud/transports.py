@@ -196,7 +196,7 @@ def _aws(
     stacks of a running local cloud at ``endpoint``; names from the CloudFormation outputs."""
     from .setup_errors import explained
     from .signals import controller_roles, core_outputs, require_signals, served_signals
-    from .template import resource_names
+    from .template_specs import resource_names
 
     endpoints = {svc: endpoint for svc in LOCAL_SERVICES} if endpoint else None
     base = EndpointSession(endpoints, region) if endpoints else boto3.Session(region_name=region)

@@ -1,13 +1,8 @@
-"""Controllers other than `none`: SUMO's GLOSA device and our cloud advisory.
+"""The `cloud` controller (CloudAdvisor): the CVs and signals of a run as clients of our cloud.
 
-`sumo-glosa`: SUMO's device.glosa on the CV types only, range = our advisory range (the longest
-MAP approach), min-speed = S_max - 10 mph, max-speedfactor 1.0 (never above the limit).
 `cloud`: per message period, BSMs up, SPaTs in, advisories down and applied with slowDown (or
-setSpeed); an advisory is released (setSpeed -1) once it expires or disappears, so a silent cloud
-degrades to normal driving, and a ``free`` advisory (no restriction) releases the vehicle too:
-SUMO's setSpeed/slowDown never raise a vehicle above its own desired speed (speed factor times
-the lane limit) but do cap a faster driver, so applying the limit as a speed would slow the
-upper half of SUMO's default drivers.
+setSpeed) or released (advisories.py: how an advisory acts on a vehicle). The other baseline,
+`sumo-glosa`, is SUMO's own device (glosa.py).
 A cloud call that fails after its client's retries (throttling, 5xx, a timeout) is counted in
 ``cloud_errors`` and the run goes on, as a vehicle or an RSU would: the per-signal rows show the
 ticks it left incomplete (``complete`` 0, ``error`` naming the failed call).
@@ -23,7 +18,6 @@ time, as a controller's cycle runs on its own clock.
 
 from __future__ import annotations
 
-import math
 import time
 from collections import Counter
 from collections.abc import Callable, Mapping, Sequence, Set
@@ -34,14 +28,11 @@ import traci.constants as tc
 from botocore.exceptions import BotoCoreError, ClientError
 
 from advisory.intersection_map import IntersectionMap
-from advisory.messages import Advisory, SolverStatus
+from advisory.messages import Advisory
 
 from ..cloud.api import CloudSession, TickTiming
-from .maps import approach_length
+from .advisories import AdvisoryApplier, in_junction
 from .v2x import SignalProgram, build_bsm, on_road
-
-MPH = 0.44704
-GLOSA_MIN_OFFSET_MPS = 10.0 * MPH
 
 TICK_FIELDS = (
     "time_s",
@@ -78,25 +69,6 @@ T = TypeVar("T")
 CLOUD_ERRORS = (BotoCoreError, ClientError, RuntimeError)
 
 
-def in_junction(values: Mapping[int, Any]) -> bool:
-    """Whether a CV's subscription values put it on a junction's internal lane."""
-    return str(values.get(tc.VAR_LANE_ID, "")).startswith(":")
-
-
-def glosa_options(maps: Sequence[IntersectionMap]) -> list[str]:
-    """SUMO options of the GLOSA baseline, from the MAPs (range and speed limit)."""
-    rng = math.ceil(max(approach_length(m) for m in maps))
-    s_max = max(a.speed_limit for m in maps for a in m.approaches)
-    return [
-        "--device.glosa.range",
-        str(rng),
-        "--device.glosa.min-speed",
-        f"{max(0.0, s_max - GLOSA_MIN_OFFSET_MPS):.3f}",
-        "--device.glosa.max-speedfactor",
-        "1.0",
-    ]
-
-
 class CloudAdvisor:
     """The `cloud` controller: one tick of BSM upload, SPaT put, advisory download and apply."""
 
@@ -122,27 +94,11 @@ class CloudAdvisor:
         self._clock = clock  # the devices' wall clock (epoch s)
         self.pacing = pacing
         self.budget_s = budget_s
-        self._set_speed = set_speed
-        # slowDown reaches the advised speed linearly over the advisory's horizon, the motion
-        # eqs 15-16 assume; SUMO hands control back when the ramp ends, so it is re-issued
-        # every tick (receding horizon) while the advisory is valid.
-        self._slow_down = slow_down
         self.period_s = period_s
-        # allow_speed(v, s): let v reach s although s exceeds its own desired speed (a compliant
-        # driver follows "speed up to s" too, like SUMO's GLOSA device, via the speed factor);
-        # s < 0 restores the driver's own. None: advisories only ever slow vehicles down.
-        self._allow_speed = allow_speed
-        # desired_speed(v): the driver's own desired speed now; a case I advisory (the limit)
-        # does not slow a driver who is faster anyway (None: it does, as the paper applies it).
-        self._desired_speed = desired_speed
-        # merging(v): v's lane does not lead along its route, it has to change lanes. Until it
-        # has, it drives by itself, as a driver does: a TraCI speed command would replace the
-        # speed SUMO's lane-change model picks to reach a gap (docs/STUDY.md, "Merging CVs").
-        self._merging = merging
-        self.active: dict[str, float] = {}  # vehicle -> valid_until (sim s) of its advisory
+        # the speed commands (see AdvisoryApplier for what each callable does)
+        self.applier = AdvisoryApplier(set_speed, slow_down, allow_speed, desired_speed, merging)
         # (signal, tick) -> simulation time its SPaT was put at: how advisories map to sim time
         self.sim_of_tick: dict[tuple[str, int], float] = {}
-        self.applied_speed: dict[str, float] = {}
         self.seen: dict[str, tuple[str, int]] = {}  # vehicle -> (signal, tick) last seen
         self.processing: dict[tuple[str, int], float | None] = {}
         self.pending: dict[str, tuple[int, float]] = {}
@@ -182,26 +138,14 @@ class CloudAdvisor:
         return (got, None) if got is not None else ({}, "wait_for_ticks")
 
     # -- advisory lifetime -------------------------------------------------------------
-    def _release(self, vid: str) -> None:
-        self.active.pop(vid, None)
-        self.applied_speed.pop(vid, None)
-        self._set_speed(vid, -1.0)
-        if self._allow_speed is not None:
-            self._allow_speed(vid, -1.0)
-
     def leave_junctions(self, values: Mapping[str, Mapping[int, Any]]) -> None:
-        """Release every applied advisory of a vehicle inside a junction: an advisory is for
-        the approach up to the stop line, and a held speed (above all a speed-up past the
-        limit) must not carry a vehicle through a turn (values: subscription results)."""
-        for vid in [v for v in self.active if in_junction(values.get(v, {}))]:
-            self._release(vid)
+        """Release the advisories of vehicles inside a junction (values: subscription
+        results; AdvisoryApplier.leave_junctions)."""
+        self.applier.leave_junctions(values)
 
     def expire(self, sim_t: float) -> None:
         """Release every applied advisory whose validity ended before ``sim_t``."""
-        if not self.active:
-            return
-        for vid in [v for v, until in self.active.items() if until < sim_t]:
-            self._release(vid)
+        self.applier.expire(sim_t)
 
     def enroll(self, vids: Sequence[str]) -> None:
         """CVs that departed: each gets its cloud identity now, before its first BSM (one the
@@ -214,8 +158,7 @@ class CloudAdvisor:
 
     def forget(self, vid: str) -> None:
         """The vehicle left the simulation."""
-        self.active.pop(vid, None)
-        self.applied_speed.pop(vid, None)
+        self.applier.forget(vid)
         self.seen.pop(vid, None)
         if vid in self.enrolled:
             self.enrolled.discard(vid)
@@ -354,39 +297,15 @@ class CloudAdvisor:
             adv = down.value.get(vid)
             until = self.valid_until_sim(adv) if adv is not None else None
             if adv is None or until is None or until < sim_t or in_junction(cvs[vid]):
-                if vid in self.active:
-                    self._release(vid)
+                if vid in self.applier.active:
+                    self.applier.release(vid)
                 continue
             key = (adv.signal_id, adv.tick)
             new = self.seen.get(vid) != key
             self.seen[vid] = key
             proc = self.processing.get(key)
             e2e = up_ms + proc + down_ms if new and proc is not None else None
-            free = adv.status is SolverStatus.FREE or (
-                adv.status is SolverStatus.CASE_I
-                and self._desired_speed is not None
-                and self._desired_speed(vid) >= adv.speed - 1e-6
-            )
-            applied = (
-                vid in compliant
-                and not free
-                and not (self._merging is not None and self._merging(vid))
-            )
-            if not applied and vid in self.active:
-                self._release(vid)
-            elif applied and self._slow_down is not None:
-                if self._allow_speed is not None:
-                    self._allow_speed(vid, adv.speed)
-                self._slow_down(vid, adv.speed, adv.horizon_s)
-                self.applied_speed[vid] = adv.speed
-                self.active[vid] = until
-            elif applied:
-                if self._allow_speed is not None:
-                    self._allow_speed(vid, adv.speed)
-                if self.applied_speed.get(vid) != adv.speed:
-                    self._set_speed(vid, adv.speed)
-                    self.applied_speed[vid] = adv.speed
-                self.active[vid] = until
+            applied = self.applier.apply(vid, adv, until, vid in compliant)
             row: dict[str, object] = {
                 "time_s": sim_t,
                 "vehicle_id": vid,

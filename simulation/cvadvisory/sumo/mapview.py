@@ -16,7 +16,7 @@ import sumolib
 
 from advisory.intersection_map import IntersectionMap
 
-from .controllers import MPH
+from .glosa import MPH
 from .maps import DEFAULT_RANGE_M, PathInfo, branch_points, maps_for_programs
 from .runfiles import prepare_run_files
 from .scenario import Scenario

@@ -13,7 +13,7 @@ import sumolib
 from advisory.intersection_map import IntersectionMap
 
 from ..cloud.api import CloudSession
-from .controllers import glosa_options
+from .glosa import glosa_options
 from .maps import DEFAULT_RANGE_M
 from .scenario import SUMO_DEFAULT_TYPES, Demand, Scenario
 

@@ -1,4 +1,4 @@
-"""Resource specs shaped like template.FunctionSpec / EsmSpec, and a deploy for LocalCloud."""
+"""Resource specs shaped like cloud.specs.FunctionSpec / EsmSpec, and a deploy for LocalCloud."""
 
 from __future__ import annotations
 
