@@ -48,7 +48,7 @@ lint: $(STAMP)
 	$(BIN)/ruff format --check .
 
 typecheck: $(STAMP)
-	$(BIN)/mypy layers/advisory/advisory layers/advisory/advisory_cloud simulation/cvadvisory functions
+	$(BIN)/mypy layers/advisory/advisory layers/advisory/advisory_cloud simulation/cvadvisory functions scripts
 
 # template.yaml = the core stack, signal.yaml = one stack per traffic signal (docs/SAM.md).
 sam-validate: $(STAMP) $(SAM)

@@ -47,7 +47,7 @@ def point(
 def _per_tick(r: dict[str, Any], table: str, key: str, index: str | None = None) -> float:
     cap = r["usage"]["capacity"].get(f"cvadvisory-{table}", {})
     value = cap.get(key, {}).get(index, 0.0) if index else cap.get(key, 0.0)
-    return float(value) / r["ticks"]
+    return float(value) / float(r["ticks"])
 
 
 def row(label: str, r: dict[str, Any]) -> str:

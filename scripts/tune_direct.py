@@ -32,7 +32,7 @@ from collections.abc import Iterator, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from pathlib import Path
-from typing import Any
+from typing import Any, Literal
 
 import sumolib
 
@@ -152,7 +152,7 @@ def one(job: Job) -> tuple[str, str, str, int, list[float], dict[str, Any]]:
     scenario, group, sumocfg, seed, controller, out, params_json, cv_types = job[:8]
     begin, end, up = job[8:11]
     depart_before = job[11] if len(job) > 11 else None
-    apply = job[12] if len(job) > 12 else "slowdown"
+    apply: Literal["slowdown", "setspeed"] = job[12] if len(job) > 12 else "slowdown"
     merge_free = job[13] if len(job) > 13 else True
     withhold = job[14] if len(job) > 14 else ()
     vehroutes = job[15] if len(job) > 15 else False
@@ -342,16 +342,16 @@ def main(argv: list[str]) -> int:
             cells = "  ".join(f"{SHORT[i]} {m[i]:7.2f} ({r[i]:6.1f}%)" for i in range(len(KEYS)))
             note = ""
             if c == "cloud":
-                ex = extras[(scen, group, c)]
+                rows = extras[(scen, group, c)]
                 st: dict[str, int] = defaultdict(int)
-                for e in ex:
+                for e in rows:
                     for k, v in e["status"].items():
                         st[k] += v
                 tot = max(1, sum(st.values()))
                 free = 100 * st.get(SolverStatus.FREE.value, 0) / tot
                 note = (f" | worst-seed travel {worst_tt:5.1f}% | free {free:4.1f}% "
                         f"soft {100 * st.get(SolverStatus.SOFTENED.value, 0) / tot:4.2f}% "
-                        f"qp {statistics.fmean(e['qp_ms'] for e in ex):5.2f} ms")  # fmt: skip
+                        f"qp {statistics.fmean(e['qp_ms'] for e in rows):5.2f} ms")  # fmt: skip
             print(f"{scen:14s} {group:6s} {c:10s} {cells}{note}")
             if jams[(scen, group, c)]:
                 print(f"{'':14s} {'':6s} {'':10s} teleports per seed {jams[(scen, group, c)]}")
