@@ -51,7 +51,7 @@ class Lane(_Strict):
     signal_group: Id
     polyline: tuple[tuple[Coord, Coord], ...] = Field(min_length=2, max_length=MAX_POLYLINE_POINTS)
     width: Annotated[float, Strict(), Field(gt=0.0, le=10.0)] = 3.2
-    speed_limit: Annotated[float, Strict(), Field(gt=0.0, le=70.0)] | None = None
+    speed_limit: SpeedLimit | None = None
     merge_nodes: tuple[Annotated[int, Strict()], ...] = Field(
         default=(), max_length=MAX_POLYLINE_POINTS
     )
