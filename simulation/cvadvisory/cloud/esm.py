@@ -32,15 +32,15 @@ import json
 import logging
 import threading
 import time
-from collections import Counter, deque
+from collections import deque
 from collections.abc import Callable
-from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Any, Protocol
+from typing import TYPE_CHECKING, Any
 
 from .delivery import Delivery
 from .esm_destination import FailureSends, kinesis_failure_record
+from .esm_model import EsmLike, MappingStats, ShardState, StreamRecord
 from .lambda_env import InvokeResult
-from .stream_wait import PutWaiter as PutWaiter  # re-exported: localcloud imports it here
+from .stream_wait import PutWaiter
 
 if TYPE_CHECKING:
     from mypy_boto3_kinesis.client import KinesisClient
@@ -52,59 +52,6 @@ else:
 Invoke = Callable[[bytes], InvokeResult]
 
 log = logging.getLogger(__name__)
-
-
-class EsmLike(Protocol):
-    """What the emulator needs of a mapping of template.yaml (specs.EsmSpec)."""
-
-    @property
-    def stream_name(self) -> str: ...
-    @property
-    def stream_arn(self) -> str: ...
-    @property
-    def batch_size(self) -> int: ...
-    @property
-    def max_batching_window_s(self) -> float: ...
-    @property
-    def starting_position(self) -> str: ...
-    @property
-    def report_batch_item_failures(self) -> bool: ...
-    @property
-    def bisect_on_error(self) -> bool: ...
-    @property
-    def max_retry_attempts(self) -> int: ...
-    @property
-    def max_record_age_s(self) -> int: ...
-    @property
-    def on_failure_queue_url(self) -> str | None: ...
-
-
-@dataclass(frozen=True)
-class StreamRecord:
-    sequence_number: str
-    partition_key: str
-    data: bytes
-    arrival: float  # epoch s (ApproximateArrivalTimestamp)
-
-
-@dataclass
-class _Shard:
-    shard_id: str
-    iterator: str | None
-    buffer: deque[StreamRecord] = field(default_factory=deque)
-    first_seen: float | None = None  # when the oldest buffered record was read
-    sends: FailureSends | None = None  # the OnFailure records it holds (None: no destination)
-
-
-@dataclass
-class MappingStats:
-    invocations: int = 0
-    records_ok: int = 0
-    retries: int = 0
-    bisections: int = 0
-    destination_messages: int = 0
-    destination_failures: int = 0  # failed SendMessage calls (each record kept and resent)
-    records_discarded: Counter[str] = field(default_factory=Counter)  # by condition
 
 
 class KinesisMapping:
@@ -137,7 +84,7 @@ class KinesisMapping:
         self._clock = clock
         self.delivery = delivery or Delivery("immediate")
         self._role_arn = f"arn:aws:iam::{function_arn.split(':')[4]}:role/{function_name}-role"
-        self._shards: list[_Shard] = []
+        self._shards: list[ShardState] = []
         self._stop = threading.Event()
         self._threads: list[threading.Thread] = []
         self.stats = MappingStats()
@@ -164,7 +111,7 @@ class KinesisMapping:
                 ShardId=sh["ShardId"],
                 ShardIteratorType=kind,  # type: ignore[arg-type]
             )["ShardIterator"]
-            shard = _Shard(sh["ShardId"], it)
+            shard = ShardState(sh["ShardId"], it)
             dest = self.spec.on_failure_queue_url
             if dest and self._sqs is not None:
                 where = f"{self.spec.stream_name} {shard.shard_id}"
@@ -172,7 +119,7 @@ class KinesisMapping:
             self._shards.append(shard)
         return self
 
-    def _fetch(self, shard: _Shard) -> int:
+    def _fetch(self, shard: ShardState) -> int:
         if shard.iterator is None:  # closed shard, fully read
             return 0
         resp = self._kinesis.get_records(ShardIterator=shard.iterator, Limit=10000)
@@ -189,7 +136,7 @@ class KinesisMapping:
             shard.first_seen = now
         return len(resp["Records"])
 
-    def _ready(self, shard: _Shard, flush: bool) -> bool:
+    def _ready(self, shard: ShardState, flush: bool) -> bool:
         if not shard.buffer:
             return False
         if flush or len(shard.buffer) >= self.spec.batch_size:
@@ -197,7 +144,7 @@ class KinesisMapping:
         waited = self._clock() - (shard.first_seen or self._clock())
         return waited >= self.spec.max_batching_window_s
 
-    def _process(self, shard: _Shard, flush: bool) -> int:
+    def _process(self, shard: ShardState, flush: bool) -> int:
         batches = 0
         while not self._stop.is_set():
             if shard.sends and not self._send_held(shard):
@@ -263,7 +210,7 @@ class KinesisMapping:
             found.append(index[ident])
         return min(found)
 
-    def _dispose(self, shard: _Shard, records: list[StreamRecord]) -> None:
+    def _dispose(self, shard: ShardState, records: list[StreamRecord]) -> None:
         """Invoke until every record of the batch succeeded or was sent to the destination."""
         # (sub-batch, failed attempts so far, invocations that included it, last result)
         work: deque[tuple[list[StreamRecord], int, int, InvokeResult | None]] = deque(
@@ -315,7 +262,7 @@ class KinesisMapping:
 
     def _to_destination(
         self,
-        shard: _Shard,
+        shard: ShardState,
         records: list[StreamRecord],
         condition: str,
         invokes: int,
@@ -347,7 +294,7 @@ class KinesisMapping:
         shard.sends.add(doc)
         self._send_held(shard)
 
-    def _send_held(self, shard: _Shard) -> bool:
+    def _send_held(self, shard: ShardState) -> bool:
         """Send the shard's held failure records; False while the queue refuses them."""
         sends = shard.sends
         if sends is None:
@@ -381,7 +328,7 @@ class KinesisMapping:
             self._threads.append(t)
         return self
 
-    def _poll_loop(self, shard: _Shard) -> None:
+    def _poll_loop(self, shard: ShardState) -> None:
         polling = self.delivery.mode == "poll"
         factory = None if polling else self._waiter_factory  # a poller does not hear puts
         waiter = factory(self.spec.stream_name) if factory else None

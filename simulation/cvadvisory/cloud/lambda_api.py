@@ -22,7 +22,7 @@ from pathlib import Path
 from typing import Any, Protocol
 from urllib.parse import parse_qs, unquote
 
-from .esm import EsmLike
+from .esm_model import EsmLike
 from .lambda_env import ACCOUNT_ID, INVOKE_PATH, FunctionLike, function_arn, iso_now
 
 MAPPINGS_PATH = "/2015-03-31/event-source-mappings"

@@ -31,7 +31,8 @@ from botocore.config import Config
 from .api import ResourceNames
 from .apicount import HARNESS_AGENT
 from .delivery import Delivery
-from .esm import EsmLike, KinesisMapping, PutWaiter
+from .esm import KinesisMapping
+from .esm_model import EsmLike
 from .lambda_runtime import (
     FunctionLike,
     LambdaHttpServer,
@@ -43,6 +44,7 @@ from .lambda_runtime import (
 from .motoprocess import MotoProcess
 from .registry import register_deployment
 from .stacks import DEFAULT_SIGNAL_TEMPLATE, DEFAULT_TEMPLATE, Deployment
+from .stream_wait import PutWaiter
 
 if TYPE_CHECKING:
     from mypy_boto3_sqs.client import SQSClient
