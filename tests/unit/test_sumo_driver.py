@@ -3,128 +3,21 @@
 from __future__ import annotations
 
 import csv
-from collections.abc import Callable, Iterator, Mapping, Sequence
-from contextlib import AbstractContextManager, contextmanager
-from dataclasses import replace
+import sys
+from collections.abc import Iterator, Sequence
+from contextlib import contextmanager
 from pathlib import Path
 
 import pytest
 
-from advisory.intersection_map import IntersectionMap
-from advisory.messages import BSM, Advisory, PlanPhase, Role, SolverStatus, SPaT
-from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
+from advisory.messages import SolverStatus
 from cvadvisory.sumo.driver import run
 from cvadvisory.sumo.runconfig import RunConfig
-from cvadvisory.sumo.scenario import Scenario, builtin_sumocfg, ensure_corridor_net
+from cvadvisory.sumo.scenario import Scenario, ensure_corridor_net
 
-ADVISED = 6.0
-SILENT_AFTER = 40  # ticks (one a simulated second): then the cloud stops answering
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "fixtures"))
 
-
-class FakeSession:
-    """A cloud that advises every CV ``speed`` (status ``status``) for SILENT_AFTER ticks, then
-    falls silent. It answers like the real one: an advisory of the newest J1 tick, issued at that
-    SPaT's timestamp (the devices' wall clock), valid 3 s."""
-
-    def __init__(self, speed: float = ADVISED, status: SolverStatus = SolverStatus.OPTIMAL) -> None:
-        self.speed = speed
-        self.status = status
-        self.names = ResourceNames(
-            "t", "a", "h", "i", "as", "op", "q1", "q2", 500.0, {"J1": "s1", "J2": "s2", "J3": "s3"}
-        )
-        self.loaded: tuple[list[IntersectionMap], dict[str, Sequence[PlanPhase]]] | None = None
-        self.speeds: dict[str, list[tuple[int, float]]] = {}  # vehicle -> (tick, speed)
-        self.spats: list[SPaT] = []
-        self.ticks = 0
-        self.removed: list[str] = []
-        self.enrolled: list[str] = []
-        self.opened_for: list[str] | None = None
-        self.silent_after = SILENT_AFTER
-
-    def load_intersections(
-        self, maps: Sequence[IntersectionMap], plans: Mapping[str, Sequence[PlanPhase]]
-    ) -> None:
-        self.loaded = (list(maps), dict(plans))
-
-    def enroll_vehicles(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, str]]:
-        self.enrolled.extend(vehicle_ids)
-        return Timed({v: f"us-east-1:{v}" for v in vehicle_ids}, 0.001)
-
-    def put_bsms(self, bsms: Sequence[BSM]) -> Timed[int]:
-        self.ticks += 1
-        for b in bsms:
-            assert b.vehicle_id in self.enrolled, "a CV is enrolled before its first BSM"
-            self.speeds.setdefault(b.vehicle_id, []).append((self.ticks, b.speed))
-        return Timed(len(bsms), 0.002)
-
-    def remove_vehicles(self, vehicle_ids: Sequence[str]) -> Timed[int]:
-        self.removed.extend(vehicle_ids)
-        return Timed(len(vehicle_ids), 0.001)
-
-    def put_spat(self, spat: SPaT) -> Timed[float]:
-        self.spats.append(spat)
-        return Timed(1000.0, 0.001)
-
-    def get_advisories(self, vehicle_ids: Sequence[str]) -> Timed[dict[str, Advisory]]:
-        if self.ticks > self.silent_after:
-            return Timed({}, 0.003)
-        spat = next(s for s in reversed(self.spats) if s.signal_id == "J1")
-        return Timed(
-            {
-                v: Advisory(
-                    vehicle_id=f"us-east-1:{v}",
-                    speed=self.speed,
-                    role=Role.LEADER,
-                    platoon_id="p",
-                    signal_id="J1",
-                    tick=spat.tick,
-                    issued_at=spat.timestamp,
-                    valid_until=spat.timestamp + 3.0,
-                    status=self.status,
-                )
-                for v in vehicle_ids
-            },
-            0.003,
-        )
-
-    def wait_for_ticks(
-        self, ticks: Mapping[str, tuple[int, float]], timeout_s: float
-    ) -> dict[str, TickTiming]:
-        assert 0.0 <= timeout_s <= 1.0  # the rest of the 1 s budget (0 once it is spent)
-        return {
-            sid: TickTiming(sid, t, put, True, put + 0.05, 1, 0, 0, 1)
-            for sid, (t, put) in ticks.items()
-        }
-
-    def close(self) -> None:
-        pass
-
-
-ROUTES = """<routes>
-  <vType id="cv" accel="2.6" decel="4.5" sigma="0.5" length="5" minGap="2"/>
-  <vType id="bg" accel="2.6" decel="4.5" sigma="0.5" length="5" minGap="2"/>
-  <flow id="cv_eb" type="cv" begin="0" number="3" period="4" departLane="best" departSpeed="max">
-    <route edges="W_J1 J1_J2 J2_J3 J3_E"/></flow>
-  <vehicle id="bg0" type="bg" depart="0" departSpeed="max"><route edges="N1_J1 J1_S1"/></vehicle>
-</routes>
-"""
-
-
-def factory_of(fake: FakeSession) -> Callable[[Sequence[str]], AbstractContextManager[FakeSession]]:
-    """The driver's session factory, handing out ``fake`` for any signals."""
-
-    @contextmanager
-    def factory(signal_ids: Sequence[str]) -> Iterator[FakeSession]:
-        yield fake
-
-    return factory
-
-
-def silent_session() -> FakeSession:
-    """A session that keeps advising every CV (it never falls silent)."""
-    fake = FakeSession()
-    fake.silent_after = 10**6
-    return fake
+from fake_session import ADVISED, ROUTES, SILENT_AFTER, FakeSession, factory_of, silent_session
 
 
 @pytest.fixture
@@ -378,88 +271,6 @@ def test_a_cv_merging_for_its_route_drives_by_itself(
     assert merger_applied == [not w for w in merging]
     assert any(merger_applied) and not all(merger_applied)
     assert all(a for v, a in applied if v == "straight")
-
-
-def listen(scenario: Scenario, out: Path, fake: FakeSession | None = None) -> FakeSession:
-    """Run `scenario` for 400 s against a cloud that gives no advice (the signals run on
-    their own); returns it with the SPaTs it received."""
-    fake = fake or FakeSession()
-    fake.silent_after = -1
-    run(
-        RunConfig(scenario=scenario, controller="cloud", seed=1, out=out,
-                  cv_types=frozenset({"cv"}), progress=False, end_s=400.0),
-        factory_of(fake),  # type: ignore[arg-type]
-    )  # fmt: skip
-    return fake
-
-
-def switches(spats: Sequence[SPaT], group: str) -> Iterator[tuple[SPaT, float]]:
-    """Each SPaT of one signal (one a tick) with the signal clock of the first later tick that
-    shows `group` in another state: when its current state really ended (none: never seen)."""
-    states = [(s.signal_clock, s.movements[group].state) for s in spats]
-    for i, s in enumerate(spats[:-1]):
-        now = s.movements[group].state
-        switch = next((t for t, st in states[i + 1 :] if st is not now), None)
-        if switch is not None:
-            yield s, switch
-
-
-def test_actuated_signals_send_the_range_their_greens_can_end_in(tmp_path: Path) -> None:
-    """On actuated signals each SPaT's [min_end, max_end] holds the switch that happens."""
-    fake = FakeSession()
-    fake.names = replace(fake.names, signal_streams={f"K{k}": f"s{k}" for k in range(1, 6)})
-    listen(Scenario.from_sumocfg(builtin_sumocfg("actuated", "high")), tmp_path / "out", fake)
-    spats = [s for s in fake.spats if s.signal_id == "K3"]
-    assert [s.signal_clock for s in spats] == [float(k) for k in range(1, len(spats) + 1)]
-    checked = widened = 0
-    for group in spats[0].movements:
-        for s, switch in switches(spats, group):
-            mv = s.movements[group]
-            lo, hi = (s.signal_clock + e - s.timestamp for e in (mv.min_end, mv.max_end))
-            assert lo - 1.0 <= switch <= hi + 1.0, (group, s.signal_clock, lo, switch, hi)
-            checked += 1
-            widened += hi - lo > 5.0
-    assert checked > 1000 and widened > 100
-
-
-TIME_OF_DAY = """<additional>
-  <tlLogic id="J1" type="static" programID="side" offset="0">
-    <phase duration="30" state="rrrGGGgrrrGGGg"/><phase duration="4" state="rrryyyyrrryyyy"/>
-    <phase duration="2" state="rrrrrrrrrrrrrr"/><phase duration="48" state="GGgrrrrGGgrrrr"/>
-    <phase duration="4" state="yyyrrrryyyrrrr"/><phase duration="2" state="rrrrrrrrrrrrrr"/>
-  </tlLogic>
-  <WAUT startProg="0" refTime="0" id="tod">
-    <wautSwitch time="200" to="side"/><wautSwitch time="300" to="off"/>
-  </WAUT>
-  <wautJunction wautID="tod" junctionID="J1"/>
-</additional>
-"""
-
-
-def test_a_program_switch_changes_the_spat_and_a_dark_signal_sends_none(tmp_path: Path) -> None:
-    """A time-of-day plan (WAUT) switches J1 to another split at 200 s and off at 300 s: the
-    SPaTs describe the program that runs, and the signal falls silent once it is off."""
-    routes = tmp_path / "long.rou.xml"
-    routes.write_text(ROUTES.replace('number="3"', 'number="100"'))
-    tod = tmp_path / "tod.add.xml"
-    tod.write_text(TIME_OF_DAY)
-    scenario = Scenario(name="tod", net=ensure_corridor_net(), routes=(routes,),
-                        additionals=(tod,), end_s=400.0)  # fmt: skip
-    fake = listen(scenario, tmp_path / "out")
-    j1 = [s for s in fake.spats if s.signal_id == "J1"]
-    greens = {tuple(p.green_s for p in s.plan) for s in j1}
-    assert greens == {(50.0, 28.0), (30.0, 48.0)}
-    assert max(s.signal_clock for s in j1 if s.plan[0].green_s == 50.0) < 201.0
-    assert min(s.signal_clock for s in j1 if s.plan[0].green_s == 30.0) > 200.0
-    assert 299.0 < max(s.signal_clock for s in j1) < 301.0  # off: no SPaT, no advice
-    assert max(s.signal_clock for s in fake.spats if s.signal_id == "J2") > 390.0
-    # after the switch each predicted end of the main street's green is the one that happens
-    side = [s for s in j1 if s.plan[0].green_s == 30.0]
-    checked = 0
-    for s, switch in switches(side, "3"):
-        assert abs(s.signal_clock + s.movements["3"].likely_end - s.timestamp - switch) <= 1.0
-        checked += 1
-    assert checked > 50
 
 
 def test_teleports_are_counted_per_vehicle_and_run(tmp_path: Path, scenario: Scenario) -> None:
