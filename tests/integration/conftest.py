@@ -24,6 +24,7 @@ from advisory.messages import PlatoonTask
 from advisory_cloud.observability import metrics
 from advisory_cloud.repositories import IntersectionRepository
 from advisory_cloud.trajectories import put_trajectories
+from cvadvisory.cloud.cfn import load_template
 from cvadvisory.cloud.stacks import Deployment, deploy_stacks
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -46,6 +47,20 @@ __all__ = [
 REGION = "us-east-1"
 STACK = "cvadvisory"
 FIXTURE_BUCKET_S = 5
+TEMPLATE = ROOT / "template.yaml"
+SIGNAL_TEMPLATE = ROOT / "signal.yaml"
+
+
+@pytest.fixture(scope="module")
+def tpl() -> dict[str, Any]:
+    """template.yaml (the core stack), parsed."""
+    return load_template(TEMPLATE)
+
+
+@pytest.fixture(scope="module")
+def sig() -> dict[str, Any]:
+    """signal.yaml (one signal's stack), parsed."""
+    return load_template(SIGNAL_TEMPLATE)
 
 
 def load_handler(function_dir: str) -> ModuleType:
