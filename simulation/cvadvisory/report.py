@@ -48,6 +48,10 @@ class RunData:
     cvs: list[dict[str, float]]  # finished measured CVs: column -> value
     processing_ms: list[float] = field(default_factory=list)
     e2e_ms: list[float] = field(default_factory=list)
+    # signal ticks (signals.csv rows) and those the cloud finished within the tick's budget:
+    # processing_ms covers only the complete ones, so their share says what it leaves out
+    ticks: int = 0
+    ticks_complete: int = 0
     meta: dict[str, Any] = field(default_factory=dict)
     teleports: int = 0  # of all vehicles in the run
     unfinished: int = 0  # measured CVs still en route at the run's end
@@ -65,6 +69,15 @@ def _floats(path: Path, column: str) -> list[float]:
     return out
 
 
+def _ticks(path: Path) -> tuple[int, int]:
+    """(signal ticks, complete ones) of a run's signals.csv; (0, 0) without one."""
+    if not path.exists():
+        return 0, 0
+    with path.open(newline="") as fh:
+        flags = [row.get("complete") == "1" for row in csv.DictReader(fh)]
+    return len(flags), sum(flags)
+
+
 def load_run(directory: Path) -> RunData:
     meta = json.loads((directory / "run.json").read_text())
     cvs: list[dict[str, float]] = []
@@ -76,6 +89,7 @@ def load_run(directory: Path) -> RunData:
                 cvs.append({c: float(row.get(c) or "nan") for c in MEASURES.values()})
             else:
                 unfinished += 1
+    ticks, complete = _ticks(directory / "signals.csv")
     return RunData(
         controller=str(meta["controller"]),
         group=str(meta["group"]),
@@ -84,6 +98,8 @@ def load_run(directory: Path) -> RunData:
         cvs=cvs,
         processing_ms=_floats(directory / "signals.csv", "processing_ms"),
         e2e_ms=_floats(directory / "ticks.csv", "e2e_ms"),
+        ticks=ticks,
+        ticks_complete=complete,
         meta=meta,
         teleports=int(meta.get("teleports", 0)),
         unfinished=unfinished,
@@ -101,6 +117,12 @@ def _mean(xs: Sequence[float]) -> float:
 
 def _p95(xs: Sequence[float]) -> float | None:
     return percentile(xs, 0.95) if xs else None
+
+
+def _complete_pct(rs: Sequence[RunData]) -> float | None:
+    """Share of the runs' signal ticks the cloud finished within their budget (%)."""
+    ticks = sum(r.ticks for r in rs)
+    return 100.0 * sum(r.ticks_complete for r in rs) / ticks if ticks else None
 
 
 def _pooled(runs: Iterable[RunData], column: str) -> float:
@@ -149,12 +171,13 @@ def summarize(runs: Sequence[RunData], scenario: str | None = None) -> dict[str,
                 entry[key] = _clean(_pooled(rs, col))
             entry["processing_ms_p95"] = _clean(_p95([x for r in rs for x in r.processing_ms]))
             entry["e2e_ms_p95"] = _clean(_p95([x for r in rs for x in r.e2e_ms]))
+            entry["ticks_complete_pct"] = _complete_pct(rs)
             per[g] = entry
         if per:
             mean: dict[str, Any] = {
                 key: sum(e[key] for e in per.values()) for key in ("runs", "cvs", *COUNTS)
             }
-            for key in (*MEASURES, "processing_ms_p95", "e2e_ms_p95"):
+            for key in (*MEASURES, "processing_ms_p95", "e2e_ms_p95", "ticks_complete_pct"):
                 vals = [e[key] for e in per.values() if e[key] is not None]
                 mean[key] = _clean(float(statistics.fmean(vals))) if vals else None
             per[MEAN] = mean
@@ -228,9 +251,11 @@ def _fmt(x: float | None, nd: int = 1) -> str:
 
 
 def table2(runs: Sequence[RunData]) -> str:
-    """Processing time and end-to-end delay (ms) per density: mean and p95."""
+    """Processing time and end-to-end delay (ms) per density: mean and p95, over the ticks
+    that completed; and the share of signal ticks that did."""
     groups = [g for g in _groups(runs)]
-    timed = sorted({r.controller for r in runs if r.processing_ms or r.e2e_ms})
+    # a run whose ticks all missed their budget has no timings, but its row must show it
+    timed = sorted({r.controller for r in runs if r.processing_ms or r.e2e_ms or r.ticks})
     lines = ["| controller | measure | " + " | ".join(groups) + " | average |"]
     lines.append("|" + "---|" * (len(groups) + 3))
     for c in timed:
@@ -249,6 +274,14 @@ def table2(runs: Sequence[RunData]) -> str:
                 avg = float(statistics.fmean(known)) if known else None
                 cells = " | ".join(_fmt(v) for v in vals)
                 lines.append(f"| {c} | {label} {stat} (ms) | {cells} | {_fmt(avg)} |")
+        shares = [_complete_pct([r for r in runs if r.controller == c and r.group == g])
+                  for g in groups]  # fmt: skip
+        known_shares = [v for v in shares if v is not None]
+        avg_share = float(statistics.fmean(known_shares)) if known_shares else None
+        cells = " | ".join(_fmt(v) for v in shares)
+        lines.append(
+            f"| {c} | signal ticks complete within budget (%) | {cells} | {_fmt(avg_share)} |"
+        )
     if not timed:
         lines.append("| – | no cloud runs | " + " | ".join("–" for _ in groups) + " | – |")
     return "\n".join(lines)

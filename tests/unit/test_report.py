@@ -111,3 +111,29 @@ def test_load_run_reads_teleports_and_unfinished_cvs(tmp_path: Path) -> None:
         "vehicle_id,finished,travel_time_s\na,1,100\nb,0,\nc,0,\n")  # fmt: skip
     r = load_run(tmp_path)
     assert (r.teleports, r.unfinished, len(r.cvs)) == (2, 2, 1)
+
+
+def test_the_share_of_ticks_complete_is_reported_beside_their_timings(tmp_path: Path) -> None:
+    """Processing times exist only for the ticks that finished in their budget: the report says
+    how many did, even for a run where none did (so it has no timings at all)."""
+    (tmp_path / "run.json").write_text(
+        json.dumps({"controller": "cloud", "group": "low", "seed": 1})
+    )
+    (tmp_path / "cv.csv").write_text("vehicle_id,finished\n")
+    (tmp_path / "signals.csv").write_text(
+        "time_s,signal_id,tick,complete,processing_ms\n1,J1,1,1,300\n2,J1,2,0,\n3,J1,3,0,\n"
+        "4,J1,4,1,500\n")  # fmt: skip
+    r = load_run(tmp_path)
+    assert (r.ticks, r.ticks_complete, r.processing_ms) == (4, 2, [300.0, 500.0])
+    rs = runs()
+    rs[3].ticks, rs[3].ticks_complete = 10, 9  # cloud low 1
+    rs[4].ticks, rs[4].ticks_complete = 10, 5  # cloud low 2
+    rs[6].ticks = 20  # cloud high 1: no tick complete, no timings
+    s = summarize(rs)["controllers"]["cloud"]
+    assert s["low"]["ticks_complete_pct"] == pytest.approx(70.0)
+    assert s["high"]["ticks_complete_pct"] == 0.0
+    assert s["mean"]["ticks_complete_pct"] == pytest.approx(35.0)
+    assert summarize(rs)["controllers"]["none"]["low"]["ticks_complete_pct"] is None
+    text = write_report(rs, tmp_path / "r", figures=False)
+    assert "| cloud | signal ticks complete within budget (%) | 70.0 | 0.0 | 35.0 |" in text
+    assert "| none | signal ticks" not in text
