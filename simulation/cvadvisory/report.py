@@ -57,25 +57,32 @@ class RunData:
     unfinished: int = 0  # measured CVs still en route at the run's end
 
 
+_MISSING = ("", "None", "nan")  # a CSV cell with no value
+
+
 def _floats(path: Path, column: str) -> list[float]:
     if not path.exists():
         return []
-    out: list[float] = []
+    with path.open(newline="") as fh:
+        return [
+            float(v) for row in csv.DictReader(fh) if (v := row.get(column, "")) not in _MISSING
+        ]
+
+
+def _signal_ticks(path: Path) -> tuple[list[float], int, int]:
+    """A run's signals.csv in one read: the complete ticks' processing times, the number of
+    ticks and of complete ones; nothing without one."""
+    if not path.exists():
+        return [], 0, 0
+    processing: list[float] = []
+    ticks = complete = 0
     with path.open(newline="") as fh:
         for row in csv.DictReader(fh):
-            v = row.get(column, "")
-            if v not in ("", "None", "nan"):
-                out.append(float(v))
-    return out
-
-
-def _ticks(path: Path) -> tuple[int, int]:
-    """(signal ticks, complete ones) of a run's signals.csv; (0, 0) without one."""
-    if not path.exists():
-        return 0, 0
-    with path.open(newline="") as fh:
-        flags = [row.get("complete") == "1" for row in csv.DictReader(fh)]
-    return len(flags), sum(flags)
+            ticks += 1
+            complete += row.get("complete") == "1"
+            if (v := row.get("processing_ms", "")) not in _MISSING:
+                processing.append(float(v))
+    return processing, ticks, complete
 
 
 def load_run(directory: Path) -> RunData:
@@ -89,14 +96,14 @@ def load_run(directory: Path) -> RunData:
                 cvs.append({c: float(row.get(c) or "nan") for c in MEASURES.values()})
             else:
                 unfinished += 1
-    ticks, complete = _ticks(directory / "signals.csv")
+    processing, ticks, complete = _signal_ticks(directory / "signals.csv")
     return RunData(
         controller=str(meta["controller"]),
         group=str(meta["group"]),
         seed=int(meta["seed"]),
         scenario=str(meta.get("scenario", "")),
         cvs=cvs,
-        processing_ms=_floats(directory / "signals.csv", "processing_ms"),
+        processing_ms=processing,
         e2e_ms=_floats(directory / "ticks.csv", "e2e_ms"),
         ticks=ticks,
         ticks_complete=complete,
