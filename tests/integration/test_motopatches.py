@@ -1,6 +1,7 @@
 """The local clouds' changes to moto (cloud/motopatches.py, retention.py) keep moto's answers:
-a Query reading only its partition returns what moto's full-table Query returns, and the
-retention trim drops old stream records but never the newest one (moto numbers from it)."""
+a Query reading only its partition returns what moto's full-table Query returns, the server's
+backend lookup per host finds the backend moto's own lookup finds, and the retention trim drops
+old stream records but never the newest one (moto numbers from it)."""
 
 from __future__ import annotations
 
@@ -13,7 +14,7 @@ import boto3
 import pytest
 from moto import mock_aws
 
-from cvadvisory.cloud.motopatches import query_one_partition
+from cvadvisory.cloud.motopatches import memoize_backend_dispatch, query_one_partition
 from cvadvisory.cloud.retention import trim
 
 REGION = "us-east-1"
@@ -133,3 +134,48 @@ def test_retention_trims_old_records_and_keeps_the_newest() -> None:
         kinesis.put_record(StreamName="s", Data=b"next", PartitionKey="k")
         got = kinesis.get_records(ShardIterator=it)["Records"]
         assert [r["Data"] for r in got] == [b"next"]  # numbering continued after the trim
+
+
+# Hosts as the server sees them: moto's service names, inferred AWS hosts of every service
+# the template and the testbed call, a path-style host, and one no backend serves.
+HOSTS = [
+    None,
+    "moto_api",
+    "dynamodb",
+    "s3",
+    *(
+        f"{svc}.{REGION}.amazonaws.com"
+        for svc in ("dynamodb", "kinesis", "lambda", "sts", "sqs", "logs", "cognito-identity")
+    ),
+    "cloudformation.us-west-2.amazonaws.com",
+    "iam.amazonaws.com",
+    "no-such-service.example.org",
+]
+
+
+def test_backend_lookup_per_host_finds_what_moto_finds(monkeypatch: pytest.MonkeyPatch) -> None:
+    from moto import backends
+    from moto.moto_server.werkzeug_app import DomainDispatcherApplication, create_backend_app
+
+    app = DomainDispatcherApplication(create_backend_app)
+    expected = [app.get_backend_for_host(h) for h in HOSTS]
+    assert expected[HOSTS.index(f"dynamodb.{REGION}.amazonaws.com")] == "dynamodb"
+    listings = 0
+    listing = backends.list_of_moto_modules
+
+    def counted() -> Any:
+        nonlocal listings
+        listings += 1
+        return listing()
+
+    monkeypatch.setattr(backends, "list_of_moto_modules", counted)
+    undo = memoize_backend_dispatch()
+    try:
+        assert [app.get_backend_for_host(h) for h in HOSTS] == expected
+        first = listings
+        assert [app.get_backend_for_host(h) for h in HOSTS * 3] == expected * 3
+        assert listings == first  # the package directory is listed once per host, not per request
+    finally:
+        undo()
+    assert [app.get_backend_for_host(h) for h in HOSTS] == expected
+    assert listings > first  # undone: moto lists it again

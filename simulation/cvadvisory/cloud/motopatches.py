@@ -1,8 +1,9 @@
 """The changes the local clouds make to moto (docs/ARCHITECTURE.md, "moto in the local cloud"):
 a fast serializer for DynamoDB results, Queries that look only at their partition, and no
 tracking of per-request model objects; and, for tests that enforce IAM, the resources each
-request acts on (docs/SECURITY.md). Each returns an undo function; the moto server applies the
-first three at start, ``inproc`` per session."""
+request acts on (docs/SECURITY.md); and, in the moto server, a backend lookup per host instead
+of per request. Each returns an undo function; the moto server applies all but the IAM one at
+start, ``inproc`` the first three per session."""
 
 from __future__ import annotations
 
@@ -142,6 +143,39 @@ def query_one_partition() -> Callable[[], None]:
     def undo() -> None:
         Table.query = original_query  # type: ignore[method-assign]
         Table.all_items = original_all_items  # type: ignore[method-assign]
+
+    return undo
+
+
+def memoize_backend_dispatch() -> Callable[[], None]:
+    """Resolve each request's backend once per host instead of on every request.
+
+    moto 5.2's server dispatcher (``DomainDispatcherApplication.get_application``) looks up the
+    backend under one process-wide lock, and the lookup lists moto's package directory (an
+    ``isdir`` per service) and tries every service's URL patterns: ~1 ms per request, serialized.
+    With ~300 CVs each uploading and reading once a second that lock alone is the server's
+    ceiling (py-spy: 40 % of its threads' time waiting on it). The answer depends only on the
+    host string, whose patterns and module list never change while the server runs, so one
+    cache per host gives the same backend (tests/integration/test_motopatches.py).
+    """
+    from moto.moto_server.werkzeug_app import DomainDispatcherApplication
+
+    original = DomainDispatcherApplication.get_backend_for_host
+    cache: dict[tuple[int, str | None], Any] = {}
+
+    def get_backend_for_host(self: Any, host: str | None) -> Any:
+        key = (id(self), host)
+        try:
+            return cache[key]
+        except KeyError:
+            backend = cache[key] = original(self, host)
+            return backend
+
+    DomainDispatcherApplication.get_backend_for_host = get_backend_for_host  # type: ignore[method-assign]
+
+    def undo() -> None:
+        DomainDispatcherApplication.get_backend_for_host = original  # type: ignore[method-assign]
+        cache.clear()
 
     return undo
 

@@ -39,7 +39,12 @@ from werkzeug.serving import make_server
 
 from .apicount import HARNESS_AGENT, HARNESS_PREFIX
 from .motometer import METERED, metered_call, moto_meter
-from .motopatches import query_one_partition, speed_up_dynamodb_items, untrack_model_instances
+from .motopatches import (
+    memoize_backend_dispatch,
+    query_one_partition,
+    speed_up_dynamodb_items,
+    untrack_model_instances,
+)
 from .retention import LOCAL_RETENTION_S
 
 StartResponse = Callable[..., Any]
@@ -313,6 +318,7 @@ def main(argv: list[str] | None = None) -> int:
         speed_up_dynamodb_items()
     untrack_model_instances()
     query_one_partition()
+    memoize_backend_dispatch()
     from .faults import FaultInjector
 
     counting = CountingApp(DomainDispatcherApplication(create_backend_app), args.retention_s)
