@@ -18,6 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from .report_notes import budget_note, teleport_note
 from .stats import percentile
 
 MEASURES = {  # summary key -> cv.csv column
@@ -223,19 +224,6 @@ def _counts(runs: Sequence[RunData]) -> dict[str, int]:
     }
 
 
-def teleport_note(runs: Sequence[RunData]) -> str:
-    """A warning naming the runs in which SUMO teleported vehicles, or "" when none did."""
-    hit = sorted((r.controller, r.group, r.seed, r.teleports) for r in runs if r.teleports)
-    if not hit:
-        return ""
-    names = ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in hit)
-    return (
-        f"**{len(hit)} of {len(runs)} runs had teleports** (SUMO removes a vehicle stuck past "
-        f"its time-to-teleport, or collided, and puts it further on): {names}. Their means "
-        "include a gridlock; compare those seeds with care."
-    )
-
-
 def _paired(base: list[RunData], ours: list[RunData]) -> tuple[list[RunData], list[RunData]]:
     seeds = {r.seed for r in base} & {r.seed for r in ours}
     return [r for r in base if r.seed in seeds], [r for r in ours if r.seed in seeds]
@@ -351,6 +339,7 @@ def write_report(runs: Sequence[RunData], outdir: Path, *, figures: bool = True)
         "",
         table2(runs),
         "",
+        *([note, ""] if (note := budget_note(runs)) else []),
         "## Table 3 — reduction vs `none` (%; mean ± seed-to-seed sd)",
         "",
         table3(runs, summary),

@@ -137,3 +137,8 @@ def test_the_share_of_ticks_complete_is_reported_beside_their_timings(tmp_path: 
     text = write_report(rs, tmp_path / "r", figures=False)
     assert "| cloud | signal ticks complete within budget (%) | 70.0 | 0.0 | 35.0 |" in text
     assert "| none | signal ticks" not in text
+    # runs under 95 % are named with their share and transport
+    assert "**3 of 8 runs completed fewer than 95 % of their signal ticks within budget**" in text
+    assert "cloud high seed 1 (0 %, transport not recorded), cloud low seed 1 (90 %," in text
+    rs[3].ticks_complete, rs[4].ticks_complete, rs[6].ticks_complete = 10, 10, 19  # 95 % passes
+    assert "within budget**" not in write_report(rs, tmp_path / "ok", figures=False)

@@ -1,0 +1,45 @@
+"""The warnings a study report prints beside its tables: runs that teleported vehicles, and
+runs whose cloud finished too few signal ticks within their budget."""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from .report import RunData
+
+BUDGET_NOTE_BELOW = 0.95  # a run whose cloud finished fewer of its signal ticks in time is named
+
+
+def teleport_note(runs: Sequence[RunData]) -> str:
+    """A warning naming the runs in which SUMO teleported vehicles, or "" when none did."""
+    hit = sorted((r.controller, r.group, r.seed, r.teleports) for r in runs if r.teleports)
+    if not hit:
+        return ""
+    names = ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in hit)
+    return (
+        f"**{len(hit)} of {len(runs)} runs had teleports** (SUMO removes a vehicle stuck past "
+        f"its time-to-teleport, or collided, and puts it further on): {names}. Their means "
+        "include a gridlock; compare those seeds with care."
+    )
+
+
+def budget_note(runs: Sequence[RunData]) -> str:
+    """A warning naming the runs in which fewer than 95 % of the signal ticks completed within
+    their budget, or "" when none did."""
+    hit = [r for r in runs if r.ticks and r.ticks_complete < BUDGET_NOTE_BELOW * r.ticks]
+    if not hit:
+        return ""
+    names = ", ".join(
+        f"{r.controller} {r.group} seed {r.seed} ({100.0 * r.ticks_complete / r.ticks:.0f} %, "
+        f"{r.meta.get('transport', 'transport not recorded')})"
+        for r in sorted(hit, key=lambda r: (r.controller, r.group, r.seed))
+    )
+    return (
+        f"**{len(hit)} of {len(runs)} runs completed fewer than "
+        f"{100.0 * BUDGET_NOTE_BELOW:.0f} % of their signal ticks within budget**: {names}. "
+        "Table 2's timings cover only the ticks that completed; the others' advice came late "
+        "or not at all. On `local` and `inproc` that is usually the machine: every CV's own "
+        "requests and the whole cloud share its cores (README, Bologna through the local cloud)."
+    )
