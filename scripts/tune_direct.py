@@ -313,7 +313,9 @@ def main(argv: list[str]) -> int:
         return json.dumps([j[0], j[1], j[3], j[4], j[7], j[8], j[9], *extra])
 
     todo = [j for j in jobs if j[4] == "cloud" or key(j) not in cache]
-    with ProcessPoolExecutor(args.jobs) as ex:
+    # one process per run: libsumo keeps state across runs in one process (its results then
+    # depend on which runs a worker did before, i.e. on the scheduling)
+    with ProcessPoolExecutor(args.jobs, max_tasks_per_child=1) as ex:
         done = dict(zip(map(key, todo), ex.map(one, todo), strict=True))
     if args.cache is not None:
         cache.update({k: v for k, v in done.items() if json.loads(k)[3] != "cloud"})

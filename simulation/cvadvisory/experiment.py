@@ -158,28 +158,30 @@ def run_study(jobs: Sequence[Job], out: Path, n_jobs: int, progress: bool = True
     todo = [j for j in jobs if not (j.out / "run.json").exists()]
     from tqdm import tqdm
 
-    with tqdm(
-        total=len(jobs), initial=len(jobs) - len(todo), unit="run", disable=not progress
-    ) as bar:
-        if n_jobs <= 1:
-            for j in todo:
-                run_job(j)
-                bar.update(1)
-        else:
-            ctx = get_context("spawn")  # libsumo is process-global state
-            with ProcessPoolExecutor(
-                max_workers=n_jobs, mp_context=ctx, initializer=terminate_as_interrupt
-            ) as pool:
-                pending: set[Future[dict[str, Any]]] = {pool.submit(run_job, j) for j in todo}
-                try:
-                    while pending:
-                        done, pending = wait(pending, return_when=FIRST_COMPLETED)
-                        for f in done:
-                            f.result()
-                            bar.update(1)
-                except BaseException:
-                    stop_workers(pool)
-                    raise
+    # One fresh process per run, even with one job: libsumo is process-global state and keeps
+    # some of it from one run to the next, so a run reused in a process would depend on the
+    # runs before it there (on the scheduling, or on where a study resumed).
+    with (
+        tqdm(
+            total=len(jobs), initial=len(jobs) - len(todo), unit="run", disable=not progress
+        ) as bar,
+        ProcessPoolExecutor(
+            max_workers=max(1, n_jobs),
+            mp_context=get_context("spawn"),
+            initializer=terminate_as_interrupt,
+            max_tasks_per_child=1,
+        ) as pool,
+    ):
+        pending: set[Future[dict[str, Any]]] = {pool.submit(run_job, j) for j in todo}
+        try:
+            while pending:
+                done, pending = wait(pending, return_when=FIRST_COMPLETED)
+                for f in done:
+                    f.result()
+                    bar.update(1)
+        except BaseException:
+            stop_workers(pool)
+            raise
     runs = [r for r in find_runs(out / "runs") if r.meta.get("controller")]
     wanted = {str(j.out.resolve()) for j in jobs}
     runs = [r for r in runs if str(Path(r.meta["config"]["out"]).resolve()) in wanted]
