@@ -137,7 +137,7 @@ def test_retention_trims_old_records_and_keeps_the_newest() -> None:
 
 
 # Hosts as the server sees them: moto's service names, inferred AWS hosts of every service
-# the template and the testbed call, a path-style host, and one no backend serves.
+# the template and the testbed call, and one no backend serves.
 HOSTS = [
     None,
     "moto_api",
