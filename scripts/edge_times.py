@@ -26,7 +26,8 @@ EdgeTimes = dict[str, float]  # edge id -> s spent on it
 
 
 def edge_times(path: Path, depart_before: float) -> dict[str, EdgeTimes]:
-    """Vehicle id -> time per edge of its route (a vehicle driving an edge twice: summed)."""
+    """Vehicle id -> time per edge of its route (a vehicle driving an edge twice: summed).
+    The dict keeps the route's order of first visits, so two runs' routes compare by keys."""
     out: dict[str, EdgeTimes] = {}
     for _, el in ET.iterparse(path):
         if el.tag != "vehicle":
@@ -68,12 +69,16 @@ def main(argv: list[str]) -> int:
     else:
         ap.error("give two vehroutes files, or --runs and --scenario")
     per: dict[str, list[float]] = defaultdict(lambda: [0.0, 0.0, 0.0])  # n, B - A, A
-    vehicles = 0
+    vehicles = rerouted = 0
+    rerouted_s = 0.0
     for pa, pb in pairs:
         a, b = edge_times(pa, args.depart_before), edge_times(pb, args.depart_before)
         common = sorted(v for v in a.keys() & b.keys() if v.startswith(args.vehicles))
         vehicles += len(common)
         for vid in common:
+            if list(a[vid]) != list(b[vid]):
+                rerouted += 1
+                rerouted_s += sum(b[vid].values()) - sum(a[vid].values())
             for edge, ta in a[vid].items():
                 if edge in b[vid]:
                     row = per[edge]
@@ -86,6 +91,11 @@ def main(argv: list[str]) -> int:
         f"{len(pairs)} run pairs, {vehicles} vehicles in both; B - A = {total:.0f} s "
         f"({each:.2f} s each)"
     )
+    if rerouted:
+        # SUMO routes trips and from/to flows at insertion on the current travel times, so a
+        # controller that changes traffic can change routes: such a loss is route choice's.
+        print(f"{rerouted} vehicles took another route in B; their trip time B - A = "
+              f"{rerouted_s:.0f} s")  # fmt: skip
     ranked = sorted(per.items(), key=lambda kv: -kv[1][1])
     for title, rows in (("losses", ranked[: args.top]), ("gains", ranked[::-1][: args.top])):
         print(f"{title}: edge, vehicles, B - A (s), per vehicle (s), A's mean time on it (s)")
