@@ -41,6 +41,8 @@ from advisory.intersection_map import IntersectionMap
 from advisory.messages import BSM, Advisory, AdvisoryParams, PlanPhase, SolverStatus, SPaT
 from advisory.planner import plan_intersection
 from cvadvisory.cloud.api import ResourceNames, TickTiming, Timed
+from cvadvisory.report import load_run
+from cvadvisory.report_notes import rerouted
 from cvadvisory.sumo.driver import run
 from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.scenario import BUILTIN_SCENARIOS, Scenario, builtin_sumocfg
@@ -329,6 +331,16 @@ def main(argv: list[str]) -> int:
         extras[(scen, group, c)].append(extra)
         if extra.get("teleports"):
             jams[(scen, group, c)][seed] = extra["teleports"]
+    # vehicles that drove another route than under `none` (SUMO routes trips at insertion on
+    # the current travel times); a cached `none` run has no folder left to compare with
+    outs = {(j[0], j[1], j[4], j[3]): Path(j[5]) for j in jobs}
+    detours: dict[tuple[str, str, str], dict[int, int]] = defaultdict(dict)
+    for (scen, group, c, seed), out in outs.items():
+        ref = outs[(scen, group, "none", seed)] if c != "none" else None
+        if ref is None or not (ref / "cv.csv").exists() or not (out / "cv.csv").exists():
+            continue
+        if n := rerouted(load_run(out), load_run(ref)):
+            detours[(scen, group, c)][seed] = n
     overall: dict[str, list[list[float]]] = defaultdict(list)
     doc: dict[str, Any] = {"label": args.label, "params": json.loads(args.params), "rows": []}
     for scen, group in groups:
@@ -357,6 +369,9 @@ def main(argv: list[str]) -> int:
             print(f"{scen:14s} {group:6s} {c:10s} {cells}{note}")
             if jams[(scen, group, c)]:
                 print(f"{'':14s} {'':6s} {'':10s} teleports per seed {jams[(scen, group, c)]}")
+            if detours[(scen, group, c)]:
+                print(f"{'':14s} {'':6s} {'':10s} vehicles on other routes than none's, "
+                      f"per seed {detours[(scen, group, c)]}")  # fmt: skip
             if c != "none" and len(ours) > 1:
                 print(f"{'':14s} {'':6s} {'':10s} per seed travel {seed_tt} loss {seed_tl}")
             if c != "none":

@@ -18,7 +18,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from .report_notes import budget_note, teleport_note
+from .report_notes import budget_note, route_note, teleport_note
 from .stats import percentile
 
 MEASURES = {  # summary key -> cv.csv column
@@ -56,6 +56,7 @@ class RunData:
     meta: dict[str, Any] = field(default_factory=dict)
     teleports: int = 0  # of all vehicles in the run
     unfinished: int = 0  # measured CVs still en route at the run's end
+    route_m: dict[str, float] = field(default_factory=dict)  # finished CV -> route length (m)
 
 
 _MISSING = ("", "None", "nan")  # a CSV cell with no value
@@ -89,12 +90,15 @@ def _signal_ticks(path: Path) -> tuple[list[float], int, int]:
 def load_run(directory: Path) -> RunData:
     meta = json.loads((directory / "run.json").read_text())
     cvs: list[dict[str, float]] = []
+    route_m: dict[str, float] = {}
     unfinished = 0
     with (directory / "cv.csv").open(newline="") as fh:
         for row in csv.DictReader(fh):
             if row.get("finished") == "1":
                 # records written before a measure existed lack its column: NaN, not a crash
                 cvs.append({c: float(row.get(c) or "nan") for c in MEASURES.values()})
+                if (length := row.get("route_length_m", "")) not in _MISSING:
+                    route_m[row.get("vehicle_id", "")] = float(length)
             else:
                 unfinished += 1
     processing, ticks, complete = _signal_ticks(directory / "signals.csv")
@@ -111,6 +115,7 @@ def load_run(directory: Path) -> RunData:
         meta=meta,
         teleports=int(meta.get("teleports", 0)),
         unfinished=unfinished,
+        route_m=route_m,
     )
 
 
@@ -345,6 +350,7 @@ def write_report(runs: Sequence[RunData], outdir: Path, *, figures: bool = True)
         table3(runs, summary),
         "",
         *([note, ""] if (note := teleport_note(runs)) else []),
+        *([note, ""] if (note := route_note(runs)) else []),
         "## Per-CV means",
         "",
         _means_table(summary),

@@ -1,5 +1,6 @@
-"""The warnings a study report prints beside its tables: runs that teleported vehicles, and
-runs whose cloud finished too few signal ticks within their budget."""
+"""The warnings a study report prints beside its tables: runs that teleported vehicles, runs
+whose cloud finished too few signal ticks within their budget, and runs in which vehicles drove
+other routes than under `none`."""
 
 from __future__ import annotations
 
@@ -10,6 +11,7 @@ if TYPE_CHECKING:
     from .report import RunData
 
 BUDGET_NOTE_BELOW = 0.95  # a run whose cloud finished fewer of its signal ticks in time is named
+ROUTE_SAME_WITHIN_M = 1.0  # two route lengths closer than this count as the same route
 
 
 def teleport_note(runs: Sequence[RunData]) -> str:
@@ -42,4 +44,32 @@ def budget_note(runs: Sequence[RunData]) -> str:
         "Table 2's timings cover only the ticks that completed; the others' advice came late "
         "or not at all. On `local` and `inproc` that is usually the machine: every CV's own "
         "requests and the whole cloud share its cores (README, Bologna through the local cloud)."
+    )
+
+
+def rerouted(run: RunData, base: RunData) -> int:
+    """How many of the vehicles both runs finished drove a route of another length in `run`."""
+    return sum(
+        1
+        for vid, length in run.route_m.items()
+        if (b := base.route_m.get(vid)) is not None and abs(length - b) > ROUTE_SAME_WITHIN_M
+    )
+
+
+def route_note(runs: Sequence[RunData]) -> str:
+    """A warning naming the runs in which vehicles drove other routes than under `none` on the
+    same seed, or "" when none did (or no run records route lengths)."""
+    base = {(r.scenario, r.group, r.seed): r for r in runs if r.controller == "none"}
+    pairs = [(r, b) for r in runs if r.controller != "none"
+             if (b := base.get((r.scenario, r.group, r.seed))) is not None]  # fmt: skip
+    hit = sorted((r.controller, r.group, r.seed, n) for r, b in pairs if (n := rerouted(r, b)))
+    if not hit:
+        return ""
+    names = ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in hit)
+    return (
+        f"**In {len(hit)} of {len(pairs)} runs vehicles drove other routes than under `none` "
+        f"on the same seed** (SUMO routes trips and from/to flows when they enter, on the "
+        f"current travel times, so a controller that changes traffic can change routes): "
+        f"{names}. Those seeds compare route choice too: one vehicle sent another way can "
+        "block a lane (`scripts/edge_times.py` shows where)."
     )

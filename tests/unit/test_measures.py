@@ -66,6 +66,8 @@ def test_stopped_delay_matches_tripinfo_waiting_time(tmp_path: Path) -> None:
         # time loss (tripinfo timeLoss) counts every stop and every slow stretch
         assert float(r["time_loss_s"]) >= float(r["stopped_delay_s"]) - STEP
         assert float(r["travel_time_s"]) > 2414.0 / 15.646 * 0.9
+        # tripinfo routeLength: the length driven, from the departure to the arrival position
+        assert float(r["route_length_m"]) == pytest.approx(2414.0, abs=50.0)
 
 
 ROUTES = """<routes>

@@ -2,7 +2,9 @@
 
 Per measured vehicle: stopped delay (time at speed < 0.1 m/s), travel time (tripinfo duration),
 time loss (tripinfo timeLoss: time lost against driving at the vehicle's own ideal speed, its
-speed factor times the lane limit, so slow driving counts as well as stops), TIT by eqs 35–36
+speed factor times the lane limit, so slow driving counts as well as stops), the route length
+driven (tripinfo routeLength: SUMO routes trips and from/to flows at insertion on the current
+travel times, so two controllers can send the same vehicle different ways), TIT by eqs 35–36
 against the same-lane leader (every simulation step, integrated over time, so TIT is in s² and
 independent of the step length), fuel and CO2 from the emissions device (g), and how often SUMO
 teleported the vehicle (a gridlock or collision: the trip's times are then not all driven).
@@ -105,6 +107,7 @@ class TripInfo:
     fuel_g: float
     co2_g: float
     depart_lane: str = ""
+    route_length: float = math.nan
 
     @property
     def depart_edge(self) -> str:
@@ -132,6 +135,7 @@ def read_tripinfo(path: Path) -> dict[str, TripInfo]:
             fuel_g=fuel,
             co2_g=co2,
             depart_lane=el.get("departLane", ""),
+            route_length=float(el.get("routeLength", "nan")),
         )
     return out
 
@@ -153,6 +157,7 @@ CV_FIELDS = (
     "co2_g",
     "advised_ticks",
     "teleports",
+    "route_length_m",
 )
 
 
@@ -182,6 +187,7 @@ def cv_records(
                 "co2_g": t.co2_g if t else math.nan,
                 "advised_ticks": m.advised_ticks,
                 "teleports": m.teleports,
+                "route_length_m": t.route_length if t else math.nan,
             }
         )
     return rows
