@@ -56,7 +56,7 @@ class RunData:
     meta: dict[str, Any] = field(default_factory=dict)
     teleports: int = 0  # of all vehicles in the run
     unfinished: int = 0  # measured CVs still en route at the run's end
-    route_m: dict[str, float] = field(default_factory=dict)  # finished CV -> route length (m)
+    routes: dict[str, str] = field(default_factory=dict)  # finished CV -> its route's key
 
 
 _MISSING = ("", "None", "nan")  # a CSV cell with no value
@@ -90,15 +90,15 @@ def _signal_ticks(path: Path) -> tuple[list[float], int, int]:
 def load_run(directory: Path) -> RunData:
     meta = json.loads((directory / "run.json").read_text())
     cvs: list[dict[str, float]] = []
-    route_m: dict[str, float] = {}
+    routes: dict[str, str] = {}
     unfinished = 0
     with (directory / "cv.csv").open(newline="") as fh:
         for row in csv.DictReader(fh):
             if row.get("finished") == "1":
                 # records written before a measure existed lack its column: NaN, not a crash
                 cvs.append({c: float(row.get(c) or "nan") for c in MEASURES.values()})
-                if (length := row.get("route_length_m", "")) not in _MISSING:
-                    route_m[row.get("vehicle_id", "")] = float(length)
+                if route := row.get("route", ""):
+                    routes[row.get("vehicle_id", "")] = route
             else:
                 unfinished += 1
     processing, ticks, complete = _signal_ticks(directory / "signals.csv")
@@ -115,7 +115,7 @@ def load_run(directory: Path) -> RunData:
         meta=meta,
         teleports=int(meta.get("teleports", 0)),
         unfinished=unfinished,
-        route_m=route_m,
+        routes=routes,
     )
 
 

@@ -11,7 +11,6 @@ if TYPE_CHECKING:
     from .report import RunData
 
 BUDGET_NOTE_BELOW = 0.95  # a run whose cloud finished fewer of its signal ticks in time is named
-ROUTE_SAME_WITHIN_M = 1.0  # two route lengths closer than this count as the same route
 
 
 def teleport_note(runs: Sequence[RunData]) -> str:
@@ -48,17 +47,13 @@ def budget_note(runs: Sequence[RunData]) -> str:
 
 
 def rerouted(run: RunData, base: RunData) -> int:
-    """How many of the vehicles both runs finished drove a route of another length in `run`."""
-    return sum(
-        1
-        for vid, length in run.route_m.items()
-        if (b := base.route_m.get(vid)) is not None and abs(length - b) > ROUTE_SAME_WITHIN_M
-    )
+    """How many of the vehicles both runs finished entered on another route in `run`."""
+    return sum(1 for vid, r in run.routes.items() if base.routes.get(vid, r) != r)
 
 
 def route_note(runs: Sequence[RunData]) -> str:
     """A warning naming the runs in which vehicles drove other routes than under `none` on the
-    same seed, or "" when none did (or no run records route lengths)."""
+    same seed, or "" when none did (or no run records routes)."""
     base = {(r.scenario, r.group, r.seed): r for r in runs if r.controller == "none"}
     pairs = [(r, b) for r in runs if r.controller != "none"
              if (b := base.get((r.scenario, r.group, r.seed))) is not None]  # fmt: skip

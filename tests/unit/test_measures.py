@@ -12,7 +12,7 @@ import pytest
 import traci.constants as tc
 
 from cvadvisory.sumo.driver import run
-from cvadvisory.sumo.measures import MeasureCollector, tit_term_eq35, ttc_eq36
+from cvadvisory.sumo.measures import MeasureCollector, route_key, tit_term_eq35, ttc_eq36
 from cvadvisory.sumo.runconfig import RunConfig
 from cvadvisory.sumo.scenario import Scenario, corridor_sumocfg, ensure_corridor_net
 from cvadvisory.sumo.vehicles import LEADER_RANGE_M
@@ -68,6 +68,9 @@ def test_stopped_delay_matches_tripinfo_waiting_time(tmp_path: Path) -> None:
         assert float(r["travel_time_s"]) > 2414.0 / 15.646 * 0.9
         # tripinfo routeLength: the length driven, from the departure to the arrival position
         assert float(r["route_length_m"]) == pytest.approx(2414.0, abs=50.0)
+    # one key per route: the corridor's two directions
+    assert {r["route"] for r in rows} == {route_key(["W_J1", "J1_J2", "J2_J3", "J3_E"]),
+                                          route_key(["E_J3", "J3_J2", "J2_J1", "J1_W"])}  # fmt: skip
 
 
 ROUTES = """<routes>

@@ -117,19 +117,19 @@ def test_runs_whose_vehicles_drove_other_routes_than_under_none_are_named(
     tmp_path: Path,
 ) -> None:
     """SUMO routes trips at insertion on the current travel times: a controller can change a
-    vehicle's route, and the report says in which runs (route lengths from cv.csv)."""
+    vehicle's route, and the report says in which runs (route keys from cv.csv)."""
     (tmp_path / "run.json").write_text(json.dumps({"controller": "none", "group": "low",
                                                    "seed": 1}))  # fmt: skip
     (tmp_path / "cv.csv").write_text(
-        "vehicle_id,finished,route_length_m\na,1,230.0\nb,1,\nc,0,336.1\n")  # fmt: skip
-    assert load_run(tmp_path).route_m == {"a": 230.0}  # finished, with a length
+        "vehicle_id,finished,route\na,1,0badf00d\nb,1,\nc,0,12345678\n")  # fmt: skip
+    assert load_run(tmp_path).routes == {"a": "0badf00d"}  # finished, with a route
     rs = runs()
     for r in rs:  # every run's vehicles a, b, c on the same routes
-        r.route_m = {"a": 230.0, "b": 257.05, "c": 1000.0}
+        r.routes = {"a": "r1", "b": "r2", "c": "r3"}
     assert "other routes" not in write_report(rs, tmp_path / "same", figures=False)
-    rs[4].route_m = {"a": 230.5, "b": 317.69, "c": 336.1}  # cloud low 2: b and c rerouted
-    rs[6].route_m = {"a": 223.6, "d": 50.0}  # cloud high 1: a rerouted; d not in `none`
-    rs[5].route_m = {"a": 999.0}  # cloud low 3 has no `none` run: not compared
+    rs[4].routes = {"a": "r1", "b": "r4", "c": "r1"}  # cloud low 2: b and c rerouted
+    rs[6].routes = {"a": "r2", "d": "r9"}  # cloud high 1: a rerouted; d not in `none`
+    rs[5].routes = {"a": "r7"}  # cloud low 3 has no `none` run: not compared
     text = write_report(rs, tmp_path / "r", figures=False)
     assert "**In 2 of 4 runs vehicles drove other routes than under `none`" in text
     assert "cloud high seed 1 (1), cloud low seed 2 (2)." in text

@@ -33,7 +33,7 @@ from ..cloud.api import CloudSession
 from .controllers import SIGNAL_FIELDS, TICK_FIELDS, CloudAdvisor
 from .demand import measured_per_lane, nominal_per_lane
 from .maps import maps_for_programs, maps_from_net
-from .measures import CV_FIELDS, MeasureCollector, cv_records, read_tripinfo
+from .measures import CV_FIELDS, MeasureCollector, cv_records, read_tripinfo, route_key
 from .programs import read_program, read_signals
 from .progress import RunHorizon, SimProgress
 from .runconfig import (
@@ -191,7 +191,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                     veh.subscribe(vid, CV_VARS, 0.0, 1e9, {tc.VAR_LEADER: LEADER_RANGE_M})
                     if cfg.measure_until_s is None or sim_t < cfg.measure_until_s:
                         horizon.depart(vid, sim_t)
-                        collector.add(vid, vtype, veh.getMinGap(vid))
+                        collector.add(vid, vtype, veh.getMinGap(vid), route_key(veh.getRoute(vid)))
                     if cfg.controller == "none-obey":
                         veh.setSpeedFactor(vid, OBEY_SPEED_FACTOR)
                     lengths[vid] = veh.getLength(vid)

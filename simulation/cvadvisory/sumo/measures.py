@@ -3,8 +3,9 @@
 Per measured vehicle: stopped delay (time at speed < 0.1 m/s), travel time (tripinfo duration),
 time loss (tripinfo timeLoss: time lost against driving at the vehicle's own ideal speed, its
 speed factor times the lane limit, so slow driving counts as well as stops), the route length
-driven (tripinfo routeLength: SUMO routes trips and from/to flows at insertion on the current
-travel times, so two controllers can send the same vehicle different ways), TIT by eqs 35–36
+driven (tripinfo routeLength) and which route it was given when it entered (a digest of its
+edges: SUMO routes trips and from/to flows at insertion on the current travel times, so two
+controllers can send the same vehicle different ways), TIT by eqs 35–36
 against the same-lane leader (every simulation step, integrated over time, so TIT is in s² and
 independent of the step length), fuel and CO2 from the emissions device (g), and how often SUMO
 teleported the vehicle (a gridlock or collision: the trip's times are then not all driven).
@@ -14,7 +15,8 @@ from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
-from collections.abc import Iterable, Mapping
+import zlib
+from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -34,11 +36,17 @@ def tit_term_eq35(ttc: float, ttc_star: float = TTC_STAR_S) -> float:
     return ttc_star - ttc if 0.0 <= ttc <= ttc_star else 0.0
 
 
+def route_key(edges: Sequence[str]) -> str:
+    """A short digest of a route's edges: the same route gives the same key in every run."""
+    return f"{zlib.crc32(' '.join(edges).encode()):08x}"
+
+
 @dataclass
 class VehicleMeasures:
     vehicle_id: str
     vtype: str
     min_gap: float
+    route: str = ""  # route_key of the route it was given when it entered
     stopped_s: float = 0.0
     tit_s2: float = 0.0
     min_ttc_s: float = math.inf
@@ -55,8 +63,8 @@ class MeasureCollector:
     vehicles: dict[str, VehicleMeasures] = field(default_factory=dict)
     trace: list[tuple[float, str, float]] | None = None  # (time, vehicle, ttc) when tracing
 
-    def add(self, vehicle_id: str, vtype: str, min_gap: float) -> None:
-        self.vehicles[vehicle_id] = VehicleMeasures(vehicle_id, vtype, min_gap)
+    def add(self, vehicle_id: str, vtype: str, min_gap: float, route: str = "") -> None:
+        self.vehicles[vehicle_id] = VehicleMeasures(vehicle_id, vtype, min_gap, route)
 
     def teleported(self, vehicle_ids: Iterable[str]) -> None:
         """Vehicles SUMO starts teleporting: stuck past its time-to-teleport, or collided."""
@@ -158,6 +166,7 @@ CV_FIELDS = (
     "advised_ticks",
     "teleports",
     "route_length_m",
+    "route",
 )
 
 
@@ -188,6 +197,7 @@ def cv_records(
                 "advised_ticks": m.advised_ticks,
                 "teleports": m.teleports,
                 "route_length_m": t.route_length if t else math.nan,
+                "route": m.route,
             }
         )
     return rows
