@@ -69,8 +69,8 @@ def test_stopped_delay_matches_tripinfo_waiting_time(tmp_path: Path) -> None:
         # tripinfo routeLength: the length driven, from the departure to the arrival position
         assert float(r["route_length_m"]) == pytest.approx(2414.0, abs=50.0)
     # one key per route: the corridor's two directions
-    assert {r["route"] for r in rows} == {route_key(["W_J1", "J1_J2", "J2_J3", "J3_E"]),
-                                          route_key(["E_J3", "J3_J2", "J2_J1", "J1_W"])}  # fmt: skip
+    east, west = ["W_J1", "J1_J2", "J2_J3", "J3_E"], ["E_J3", "J3_J2", "J2_J1", "J1_W"]
+    assert {r["route"] for r in rows} == {route_key(east), route_key(west)}
 
 
 ROUTES = """<routes>
