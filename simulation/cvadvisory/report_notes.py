@@ -62,7 +62,7 @@ def route_note(runs: Sequence[RunData]) -> str:
         return ""
     names = ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in hit)
     return (
-        f"**In {len(hit)} of {len(pairs)} runs vehicles drove other routes than under `none` "
+        f"**In {len(hit)} of {len(pairs)} runs measured vehicles drove other routes than `none`'s "
         f"on the same seed** (SUMO routes trips and from/to flows when they enter, on the "
         f"current travel times, so a controller that changes traffic can change routes): "
         f"{names}. Those seeds compare route choice too: one vehicle sent another way can "

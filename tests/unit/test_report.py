@@ -131,7 +131,7 @@ def test_runs_whose_vehicles_drove_other_routes_than_under_none_are_named(
     rs[6].routes = {"a": "r2", "d": "r9"}  # cloud high 1: a rerouted; d not in `none`
     rs[5].routes = {"a": "r7"}  # cloud low 3 has no `none` run: not compared
     text = write_report(rs, tmp_path / "r", figures=False)
-    assert "**In 2 of 4 runs vehicles drove other routes than under `none`" in text
+    assert "**In 2 of 4 runs measured vehicles drove other routes than `none`'s" in text
     assert "cloud high seed 1 (1), cloud low seed 2 (2)." in text
 
 
