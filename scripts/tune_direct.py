@@ -22,6 +22,7 @@ from __future__ import annotations
 
 import argparse
 import csv
+import functools
 import json
 import statistics
 import sys
@@ -334,12 +335,13 @@ def main(argv: list[str]) -> int:
     # vehicles that drove another route than under `none` (SUMO routes trips at insertion on
     # the current travel times); a cached `none` run has no folder left to compare with
     outs = {(j[0], j[1], j[4], j[3]): Path(j[5]) for j in jobs}
+    loaded = functools.cache(load_run)  # each `none` run is compared with every controller
     detours: dict[tuple[str, str, str], dict[int, int]] = defaultdict(dict)
     for (scen, group, c, seed), out in outs.items():
         ref = outs[(scen, group, "none", seed)] if c != "none" else None
         if ref is None or not (ref / "cv.csv").exists() or not (out / "cv.csv").exists():
             continue
-        if n := rerouted(load_run(out), load_run(ref)):
+        if n := rerouted(loaded(out), loaded(ref)):
             detours[(scen, group, c)][seed] = n
     overall: dict[str, list[list[float]]] = defaultdict(list)
     doc: dict[str, Any] = {"label": args.label, "params": json.loads(args.params), "rows": []}

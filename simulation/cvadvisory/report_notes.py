@@ -13,12 +13,17 @@ if TYPE_CHECKING:
 BUDGET_NOTE_BELOW = 0.95  # a run whose cloud finished fewer of its signal ticks in time is named
 
 
+def _named(hit: Sequence[tuple[str, str, int, int]]) -> str:
+    """Runs named in order, each with its count: "cloud low seed 2 (3), ..."."""
+    return ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in sorted(hit))
+
+
 def teleport_note(runs: Sequence[RunData]) -> str:
     """A warning naming the runs in which SUMO teleported vehicles, or "" when none did."""
-    hit = sorted((r.controller, r.group, r.seed, r.teleports) for r in runs if r.teleports)
+    hit = [(r.controller, r.group, r.seed, r.teleports) for r in runs if r.teleports]
     if not hit:
         return ""
-    names = ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in hit)
+    names = _named(hit)
     return (
         f"**{len(hit)} of {len(runs)} runs had teleports** (SUMO removes a vehicle stuck past "
         f"its time-to-teleport, or collided, and puts it further on): {names}. Their means "
@@ -57,10 +62,10 @@ def route_note(runs: Sequence[RunData]) -> str:
     base = {(r.scenario, r.group, r.seed): r for r in runs if r.controller == "none"}
     pairs = [(r, b) for r in runs if r.controller != "none"
              if (b := base.get((r.scenario, r.group, r.seed))) is not None]  # fmt: skip
-    hit = sorted((r.controller, r.group, r.seed, n) for r, b in pairs if (n := rerouted(r, b)))
+    hit = [(r.controller, r.group, r.seed, n) for r, b in pairs if (n := rerouted(r, b))]
     if not hit:
         return ""
-    names = ", ".join(f"{c} {g} seed {s} ({n})" for c, g, s, n in hit)
+    names = _named(hit)
     return (
         f"**In {len(hit)} of {len(pairs)} runs measured vehicles drove other routes than `none`'s "
         f"on the same seed** (SUMO routes trips and from/to flows when they enter, on the "
