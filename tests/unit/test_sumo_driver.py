@@ -126,9 +126,47 @@ def test_free_advisory_never_caps_and_case_i_never_slows_a_faster_driver(tmp_pat
     lim = top_speeds(tmp_path / "l", "cloud", FakeSession(LIMIT, SolverStatus.CASE_I))
     assert lim["slow"] == pytest.approx(LIMIT, abs=0.05)
     assert lim["fast"] == pytest.approx(1.2 * LIMIT, abs=0.05)
+    # case I below the slow driver's own desired speed (0.8 x limit = 12.5 m/s) leaves it free
+    mid = top_speeds(tmp_path / "m", "cloud", FakeSession(11.0, SolverStatus.CASE_I))
+    assert mid["slow"] == pytest.approx(0.8 * LIMIT, abs=0.05)
     # a case II speed below both is followed by both
     low = top_speeds(tmp_path / "o", "cloud", FakeSession(10.0, SolverStatus.OPTIMAL))
     assert low == pytest.approx({"slow": 10.0, "fast": 10.0}, abs=0.05)
+
+
+def trips(tmp_path: Path, fake: FakeSession) -> dict[str, dict[str, str]]:
+    """cv.csv rows of the SF_ROUTES drivers under the fake cloud, driven to their arrival."""
+    tmp_path.mkdir(parents=True, exist_ok=True)
+    routes = tmp_path / "sf.rou.xml"
+    routes.write_text(SF_ROUTES)
+    sc = Scenario(name="sf", net=ensure_corridor_net(), routes=(routes,), end_s=400.0)
+    run(
+        RunConfig(scenario=sc, controller="cloud", seed=1, out=tmp_path / "out",
+                  cv_types=frozenset({"cv"}), progress=False),
+        factory_of(fake),  # type: ignore[arg-type]
+    )  # fmt: skip
+    with (tmp_path / "out" / "cv.csv").open() as fh:
+        return {r["vehicle_id"]: r for r in csv.DictReader(fh)}
+
+
+def test_a_speed_up_counts_time_loss_against_the_drivers_own_ideal_speed(tmp_path: Path) -> None:
+    # The slow driver follows "the limit" by raising its desired speed (its speed factor) for
+    # SILENT_AFTER ticks. Time loss = duration - the integral of dx / (own ideal speed) over the
+    # same lanes, so against the driver's own ideal it moves with the duration, one for one;
+    # tripinfo alone (against the raised factor) would miss that by about 10 s here.
+    free = trips(tmp_path / "free", FakeSession(LIMIT, SolverStatus.FREE))["slow"]
+    fake = FakeSession(LIMIT, SolverStatus.CASE_I)
+    up = trips(tmp_path / "up", fake)["slow"]
+    assert free["finished"] == up["finished"] == "1"
+    gained = float(free["travel_time_s"]) - float(up["travel_time_s"])
+    assert gained > 5.0  # it did speed up
+    loss_gained = float(free["time_loss_s"]) - float(up["time_loss_s"])
+    assert loss_gained == pytest.approx(gained, abs=0.3)
+    # at the limit while advised, and its own speed factor back once the cloud falls silent
+    speeds = fake.speeds["slow"]
+    assert max(s for k, s in speeds if 15 < k <= SILENT_AFTER) == pytest.approx(LIMIT, abs=0.05)
+    after = [s for k, s in speeds if k > SILENT_AFTER + 10]
+    assert after and max(after) == pytest.approx(0.8 * LIMIT, abs=0.05)
 
 
 def test_none_obey_drivers_keep_the_limit(tmp_path: Path) -> None:

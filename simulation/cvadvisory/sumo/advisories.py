@@ -1,11 +1,12 @@
 """How the `cloud` controller's advisories act on the CVs in SUMO: applied and released.
 
-An advisory is applied with slowDown (or setSpeed) and released (setSpeed -1) once it expires
-or disappears, so a silent cloud degrades to normal driving, and a ``free`` advisory (no
-restriction) releases the vehicle too: SUMO's setSpeed/slowDown never raise a vehicle above its
-own desired speed (speed factor times the lane limit) but do cap a faster driver, so applying
-the limit as a speed would slow the upper half of SUMO's default drivers. A vehicle inside a
-junction is released as well. Kept apart from the cloud exchange (controllers.CloudAdvisor),
+A restriction is applied with slowDown (or setSpeed); a speed-up above the driver's own desired
+speed raises that desired speed instead (vehicles.SpeedUp), so the driver follows it by itself.
+Either is released (setSpeed -1, the own speed factor) once it expires or disappears, so a
+silent cloud degrades to normal driving, and a ``free`` advisory (no restriction) releases the
+vehicle too: SUMO's setSpeed/slowDown cap a faster driver, so applying the limit as a speed
+would slow the upper half of SUMO's default drivers. A vehicle inside a junction is released
+as well. Kept apart from the cloud exchange (controllers.CloudAdvisor),
 which decides what each CV was advised.
 """
 
@@ -31,7 +32,7 @@ class AdvisoryApplier:
         self,
         set_speed: Callable[[str, float], None],
         slow_down: Callable[[str, float, float], None] | None = None,
-        allow_speed: Callable[[str, float], None] | None = None,
+        allow_speed: Callable[[str, float, float], bool] | None = None,
         desired_speed: Callable[[str], float] | None = None,
         merging: Callable[[str], bool] | None = None,
     ) -> None:
@@ -40,9 +41,10 @@ class AdvisoryApplier:
         # eqs 15-16 assume; SUMO hands control back when the ramp ends, so it is re-issued
         # every tick (receding horizon) while the advisory is valid.
         self._slow_down = slow_down
-        # allow_speed(v, s): let v reach s although s exceeds its own desired speed (a compliant
-        # driver follows "speed up to s" too, like SUMO's GLOSA device, via the speed factor);
-        # s < 0 restores the driver's own. None: advisories only ever slow vehicles down.
+        # allow_speed(v, s, horizon): where s exceeds v's own desired speed, raise that towards
+        # s (reached over the horizon) and return True (a compliant driver follows "speed up to
+        # s" by itself, like SUMO's GLOSA device, via the speed factor); s < 0 restores the
+        # driver's own. None: advisories only ever slow vehicles down.
         self._allow_speed = allow_speed
         # desired_speed(v): the driver's own desired speed now; a case I advisory (the limit)
         # does not slow a driver who is faster anyway (None: it does, as the paper applies it).
@@ -60,7 +62,7 @@ class AdvisoryApplier:
         self.applied_speed.pop(vid, None)
         self._set_speed(vid, -1.0)
         if self._allow_speed is not None:
-            self._allow_speed(vid, -1.0)
+            self._allow_speed(vid, -1.0, 0.0)
 
     def leave_junctions(self, values: Mapping[str, Mapping[int, Any]]) -> None:
         """Release every applied advisory of a vehicle inside a junction: an advisory is for
@@ -91,19 +93,24 @@ class AdvisoryApplier:
             and self._desired_speed(vid) >= adv.speed - 1e-6
         )
         applied = compliant and not free and not (self._merging is not None and self._merging(vid))
-        if not applied and vid in self.active:
-            self.release(vid)
-        elif applied and self._slow_down is not None:
-            if self._allow_speed is not None:
-                self._allow_speed(vid, adv.speed)
+        if not applied:
+            if vid in self.active:
+                self.release(vid)
+            return False
+        raised = (
+            self._allow_speed(vid, adv.speed, adv.horizon_s)
+            if self._allow_speed is not None
+            else False
+        )
+        if raised:
+            if vid in self.applied_speed:  # from a restriction: the driver drives by itself now
+                del self.applied_speed[vid]
+                self._set_speed(vid, -1.0)
+        elif self._slow_down is not None:
             self._slow_down(vid, adv.speed, adv.horizon_s)
             self.applied_speed[vid] = adv.speed
-            self.active[vid] = until
-        elif applied:
-            if self._allow_speed is not None:
-                self._allow_speed(vid, adv.speed)
-            if self.applied_speed.get(vid) != adv.speed:
-                self._set_speed(vid, adv.speed)
-                self.applied_speed[vid] = adv.speed
-            self.active[vid] = until
-        return applied
+        elif self.applied_speed.get(vid) != adv.speed:
+            self._set_speed(vid, adv.speed)
+            self.applied_speed[vid] = adv.speed
+        self.active[vid] = until
+        return True

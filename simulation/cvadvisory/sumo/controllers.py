@@ -82,7 +82,7 @@ class CloudAdvisor:
         set_speed: Callable[[str, float], None],
         slow_down: Callable[[str, float, float], None] | None = None,
         period_s: float = 1.0,
-        allow_speed: Callable[[str, float], None] | None = None,
+        allow_speed: Callable[[str, float, float], bool] | None = None,
         desired_speed: Callable[[str], float] | None = None,
         merging: Callable[[str], bool] | None = None,
         clock: Callable[[], float] = time.time,

@@ -144,7 +144,7 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
                     f"stack ({sorted(served)})"
                     + (f"; untimed, so never advised: {untimed}" if untimed else "")
                 )
-            speed_up = SpeedUp(ts.vehicle) if cfg.speed_up else None
+            speed_up = SpeedUp(ts.vehicle, cfg.period_s) if cfg.speed_up else None
             advisor = CloudAdvisor(
                 session=session,
                 programs={m.signal_id: programs[m.signal_id] for m in maps},
@@ -220,6 +220,8 @@ def run(config: RunConfig, session_factory: SessionFactory | None = None) -> Run
             speeds = {v: r[tc.VAR_SPEED] for v, r in res.items()}
             leaders = {v: r[tc.VAR_LEADER] for v, r in res.items() if tc.VAR_LEADER in r}
             collector.step(sim_t, speeds, leaders)
+            if speed_up is not None:  # before this tick's advisories change any speed factor
+                collector.adjust_time_loss(speed_up.account(res, cfg.step_length_s))
             if advisor is not None:
                 advisor.expire(sim_t)
                 advisor.leave_junctions(res)

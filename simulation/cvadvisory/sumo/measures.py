@@ -2,7 +2,8 @@
 
 Per measured vehicle: stopped delay (time at speed < 0.1 m/s), travel time (tripinfo duration),
 time loss (tripinfo timeLoss: time lost against driving at the vehicle's own ideal speed, its
-speed factor times the lane limit, so slow driving counts as well as stops), the route length
+speed factor times the lane limit, so slow driving counts as well as stops; while an advisory
+raises a driver's desired speed, against its own one all the same), the route length
 driven (tripinfo routeLength) and which route it was given when it entered (a digest of its
 edges: SUMO routes trips and from/to flows at insertion on the current travel times, so two
 controllers can send the same vehicle different ways), TIT by eqs 35–36
@@ -52,6 +53,9 @@ class VehicleMeasures:
     min_ttc_s: float = math.inf
     advised_ticks: int = 0
     teleports: int = 0
+    # tripinfo's timeLoss counts against the driver's desired speed in force; while an
+    # advisory raises it (vehicles.SpeedUp), this holds the difference to its own ideal speed
+    time_loss_adjust_s: float = 0.0
 
 
 @dataclass
@@ -71,6 +75,13 @@ class MeasureCollector:
         for vid in vehicle_ids:
             if (m := self.vehicles.get(vid)) is not None:
                 m.teleports += 1
+
+    def adjust_time_loss(self, seconds: Mapping[str, float]) -> None:
+        """Add the per-vehicle differences to the time loss against the driver's own ideal
+        speed (SpeedUp.account)."""
+        for vid, dt in seconds.items():
+            if (m := self.vehicles.get(vid)) is not None:
+                m.time_loss_adjust_s += dt
 
     def step(
         self,
@@ -189,7 +200,7 @@ def cv_records(
                 "travel_time_s": t.duration if t else math.nan,
                 "stopped_delay_s": round(m.stopped_s, 6),
                 "waiting_time_s": t.waiting_time if t else math.nan,
-                "time_loss_s": t.time_loss if t else math.nan,
+                "time_loss_s": round(t.time_loss + m.time_loss_adjust_s, 6) if t else math.nan,
                 "tit_s2": round(m.tit_s2, 6),
                 "min_ttc_s": m.min_ttc_s,
                 "fuel_g": t.fuel_g if t else math.nan,
