@@ -111,4 +111,12 @@ def test_inproc_and_local_yield_identical_advisories(
     ) as cloud:
         inproc_results = run_ticks(cloud, sc, 2)
         assert cloud.service is not None and cloud.service.counts["lambda:Invoke:Event"] > 0
-    assert inproc_results == local_results
+    # The same advisories, every field but the speed exactly. The speed to 1e-6 m/s: a QP
+    # solved in a worker process can differ from one solved here in the last bits (seen: a
+    # softened follower at 2.4999999999954525 against 2.5 m/s, at some times of day only, as
+    # T0 sets the signals' phase).
+    assert [sorted(r) for r in inproc_results] == [sorted(r) for r in local_results]
+    for got, want in zip(inproc_results, local_results, strict=True):
+        for vid, adv in got.items():
+            assert adv.speed == pytest.approx(want[vid].speed, abs=1e-6), vid
+            assert adv.model_copy(update={"speed": want[vid].speed}) == want[vid], vid
