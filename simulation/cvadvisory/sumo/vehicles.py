@@ -46,6 +46,7 @@ class SpeedUp:
         self._veh = vehicle
         self._period = period_s  # between two advisories of a vehicle (the message period)
         self._own: dict[str, float] = {}  # vehicle -> its own speed factor, while raised
+        self._raised: dict[str, float] = {}  # vehicle -> the factor it is raised to
         self._sigma: dict[str, float] = {}  # vehicle -> its own imperfection, while raised
 
     def allow(self, vid: str, speed: float, horizon_s: float = 0.0) -> bool:
@@ -63,15 +64,18 @@ class SpeedUp:
             v = float(self._veh.getSpeed(vid))
             share = min(1.0, self._period / horizon_s) if horizon_s > 0.0 else 1.0
             target = min(speed, max(v, limit * own) + share * (speed - v))
-            self._veh.setSpeedFactor(vid, target / limit)
+            self._raised[vid] = target / limit
+            self._veh.setSpeedFactor(vid, self._raised[vid])
             return True
         if vid in self._own:
+            del self._raised[vid]
             self._veh.setSpeedFactor(vid, self._own.pop(vid))
             self._veh.setImperfection(vid, self._sigma.pop(vid))
         return False
 
     def forget(self, vid: str) -> None:
         self._own.pop(vid, None)
+        self._raised.pop(vid, None)
         self._sigma.pop(vid, None)
 
     def desired(self, vid: str) -> float:
@@ -79,7 +83,7 @@ class SpeedUp:
         speed factor in force, capped by the vehicle's maximum speed)."""
         allowed = float(self._veh.getAllowedSpeed(vid))
         if vid in self._own:
-            return allowed * self._own[vid] / float(self._veh.getSpeedFactor(vid))
+            return allowed * self._own[vid] / self._raised[vid]
         return allowed
 
     def account(self, results: Mapping[str, Mapping[int, Any]], dt: float) -> dict[str, float]:
@@ -92,7 +96,7 @@ class SpeedUp:
             if r is None or tc.VAR_ALLOWED_SPEED not in r:
                 continue
             vmax = float(r[tc.VAR_ALLOWED_SPEED])
-            raised = float(self._veh.getSpeedFactor(vid))
+            raised = self._raised[vid]  # kept, not read back: this runs every step
             if vmax > 0.0 and raised > 0.0:
                 out[vid] = dt * float(r[tc.VAR_SPEED]) * (1.0 / vmax - raised / (own * vmax))
         return out
